@@ -1,0 +1,18 @@
+//! Shared by grasp-net, grasp-train and grasp-cli (`build = "../grasp-net/build.rs"`).
+//!
+//! Gives every binary, test and bench of the package an rpath to libtorch so it runs without
+//! `LD_LIBRARY_PATH`, and links `torch_cuda` even though no symbol of it is referenced: the
+//! default `--as-needed` would drop it and `tch::Cuda::is_available()` would then be false.
+use std::path::Path;
+
+fn main() {
+    println!("cargo:rerun-if-env-changed=DEP_TORCH_SYS_LIBTORCH_LIB");
+    let Ok(lib_dir) = std::env::var("DEP_TORCH_SYS_LIBTORCH_LIB") else {
+        println!("cargo:warning=torch-sys did not report its libtorch lib folder; no rpath set");
+        return;
+    };
+    println!("cargo:rustc-link-arg=-Wl,-rpath,{lib_dir}");
+    if Path::new(&lib_dir).join("libtorch_cuda.so").exists() {
+        println!("cargo:rustc-link-arg=-Wl,--no-as-needed,-ltorch_cuda,--as-needed");
+    }
+}
