@@ -6,8 +6,13 @@
 use std::path::Path;
 
 fn main() {
-    println!("cargo:rerun-if-env-changed=DEP_TORCH_SYS_LIBTORCH_LIB");
-    let Ok(lib_dir) = std::env::var("DEP_TORCH_SYS_LIBTORCH_LIB") else {
+    // torch-sys declares `links = "tch"`, so cargo names its metadata DEP_TCH_*; the torch-sys
+    // docs call it DEP_TORCH_SYS_LIBTORCH_LIB, so accept both.
+    let lib_dir = ["DEP_TCH_LIBTORCH_LIB", "DEP_TORCH_SYS_LIBTORCH_LIB"].iter().find_map(|k| {
+        println!("cargo:rerun-if-env-changed={k}");
+        std::env::var(k).ok()
+    });
+    let Some(lib_dir) = lib_dir else {
         println!("cargo:warning=torch-sys did not report its libtorch lib folder; no rpath set");
         return;
     };

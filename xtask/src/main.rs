@@ -1,1 +1,51 @@
-fn main() {}
+//! `cargo xtask`: the project's runner.
+//!
+//! Thin by design (no dependencies): it provisions libtorch, sets the build environment, runs the
+//! checks, and forwards every model command to the `grasp` binary built in release.
+use std::process::ExitCode;
+
+#[cfg(test)]
+mod checks;
+mod forward;
+mod libtorch;
+mod run;
+mod test;
+
+const USAGE: &str = "\
+usage: cargo xtask <command> [args...]
+
+  test            fmt check, clippy -D warnings, all tests (the CI command)
+  doctor          build grasp and check libtorch: path, version, CUDA, threads
+  libtorch        provision libtorch (PyTorch 2.11.0 from PyPI) and print its path
+  train           train; with no arguments, the quick preset on fresh synthetic data
+  <other>         any grasp subcommand (eval, predict, export, bench-metric, bench-infer,
+                  bench-train, check-deform, dataset-stats, encode-labels, synth,
+                  show-sample, model-info, pose, reproduce), arguments forwarded
+
+environment: LIBTORCH (use this libtorch), GRASP_CACHE (cache folder, default ~/.cache/grasp-rs)";
+
+fn main() -> ExitCode {
+    let mut args = std::env::args().skip(1);
+    let Some(cmd) = args.next() else {
+        eprintln!("{USAGE}");
+        return ExitCode::from(2);
+    };
+    let rest: Vec<String> = args.collect();
+    let result = match cmd.as_str() {
+        "-h" | "--help" | "help" => {
+            println!("{USAGE}");
+            Ok(())
+        }
+        "test" => test::run(&rest),
+        "libtorch" => libtorch::ensure().map(|lt| println!("{}", lt.dir.display())),
+        "train" if rest.is_empty() => forward::run("train", &["--preset".into(), "quick".into()]),
+        other => forward::run(other, &rest),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
