@@ -1,2 +1,39 @@
 //! The rectangle metric, exact: polygon IoU of grasp rectangles, angle differences modulo pi,
 //! image-level success over threshold sweeps in one pass, and false-positive checks.
+//!
+//! A prediction matches a ground-truth rectangle when the angle difference (modulo pi) is
+//! strictly below `tau_a` and the Jaccard index (exact areas) strictly above `tau_j`; an image is
+//! a success when one of its top-n predictions matches any ground truth (SPEC.md).
+//!
+//! - [`rect_iou`], [`polygon_iou`], [`angle_diff`], [`matches()`]: the pair metric.
+//! - [`Evaluator`], [`evaluate_image`], [`EvalSummary`], [`SweepConfig`]: data-set evaluation.
+//! - [`object_mask_from_depth`]: "on the object" where no mask exists (depth above the table).
+//! - [`raster`]: the anchors' rasterised IoU, for comparison only.
+//! - [`mod@bench`]: the accuracy and throughput check behind `grasp bench-metric`.
+//!
+//! Choices where SPEC.md is silent:
+//! - Zero-area rectangles (and non-finite ones) have IoU 0 with everything, themselves
+//!   included: a zero union has no ratio, and a degenerate grasp must not match.
+//! - A value within [`TIE_TOLERANCE`] (1e-12) of a threshold is a tie and fails the strict test,
+//!   so pairs whose exact IoU is the threshold (the fixture holds 50 at exactly 0.25) are decided
+//!   by geometry, not by the last bit of rounding.
+//! - "Centre on the object": the mask pixel nearest to the predicted centre (outside the image:
+//!   off). Centre distances go to the nearest ground-truth centre; the relative one divides by
+//!   that rectangle's length. Summary means use the top-1 prediction of images with ground truth.
+//! - The raster comparison follows GR-ConvNet and `skimage.draw.polygon` pixel for pixel; see
+//!   [`raster`].
+
+pub mod bench;
+mod error;
+mod eval;
+mod iou;
+mod polygon;
+pub mod raster;
+mod sweep;
+mod table;
+
+pub use error::MetricsError;
+pub use eval::{evaluate_image, EvalSummary, Evaluator, ImageRecord, PredictionRecord};
+pub use iou::{angle_below, angle_diff, iou_above, matches, polygon_iou, rect_iou, TIE_TOLERANCE};
+pub use sweep::{angle_key, jaccard_key, SweepConfig};
+pub use table::object_mask_from_depth;
