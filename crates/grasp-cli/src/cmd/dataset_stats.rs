@@ -1,0 +1,42 @@
+//! `grasp dataset-stats`: counts of a Cornell or Jacquard folder, read from its label files.
+use grasp_dataset::{stats, DatasetFormat};
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Data set layout: cornell or jacquard.
+    #[arg(long)]
+    pub format: DatasetFormat,
+    /// The data set folder.
+    #[arg(long)]
+    pub path: PathBuf,
+    /// Print one JSON object (images, positive_grasps, negative_grasps, dropped_nan_grasps,
+    /// objects, ...) instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let s = stats(args.format, &args.path)?;
+    if args.json {
+        println!("{}", serde_json::to_string(&s)?);
+        return Ok(());
+    }
+    println!("{} data set at {}", s.format, s.path);
+    println!("  images                 {}", s.images);
+    println!(
+        "  positive grasps        {} ({} distinct across jaw sizes)",
+        s.positive_grasps, s.distinct_positive_grasps
+    );
+    println!("  negative grasps        {}", s.negative_grasps);
+    println!("  dropped (NaN) grasps   {}", s.dropped_nan_grasps);
+    let note = if s.object_ids_known { "" } else { " (no object map: one per image)" };
+    println!("  objects                {}{note}", s.objects);
+    if s.images_without_depth_tiff > 0 {
+        println!("  depth from point cloud {} images (no d.tiff)", s.images_without_depth_tiff);
+    }
+    for f in &s.files_with_nan {
+        println!("  NaN rectangles in      {f}");
+    }
+    Ok(())
+}

@@ -1,0 +1,72 @@
+//! `grasp show-sample`: a sample's image with its ground-truth rectangles drawn, to check the
+//! angle convention by eye: jaws red, opening axis blue, the other sides green, negatives magenta.
+use anyhow::Context;
+use grasp_core::Point;
+use grasp_dataset::draw::{draw_grasp, draw_line, draw_negative};
+use grasp_dataset::{open, test_crop, CropConfig, CropMode, DatasetFormat};
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Data set layout: cornell or jacquard.
+    #[arg(long)]
+    pub format: DatasetFormat,
+    /// The data set folder.
+    #[arg(long)]
+    pub path: PathBuf,
+    /// Sample id (e.g. pcd0100, 0_1a9fa4c269cfcc1b738e43095496b061) or index.
+    #[arg(long)]
+    pub sample: String,
+    /// Output PNG.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Draw the negative rectangles too (magenta).
+    #[arg(long)]
+    pub negatives: bool,
+    /// Outline the test-time crop window of this mode (image-centre, object-from-depth,
+    /// label-centred) in yellow.
+    #[arg(long)]
+    pub crop: Option<CropMode>,
+    /// Crop output size for --crop.
+    #[arg(long, default_value_t = 224)]
+    pub crop_size: usize,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let ds = open(args.format, &args.path)?;
+    let index = ds
+        .find(&args.sample)
+        .or_else(|| args.sample.parse::<usize>().ok().filter(|&i| i < ds.len()))
+        .with_context(|| {
+            format!("no sample {:?} in {} ({} samples)", args.sample, args.path.display(), ds.len())
+        })?;
+    let s = ds.get(index)?;
+    let mut img = s.rgb.clone();
+    if args.negatives {
+        for r in &s.negatives {
+            draw_negative(&mut img, r);
+        }
+    }
+    for r in &s.positives {
+        draw_grasp(&mut img, r);
+    }
+    if let Some(mode) = args.crop {
+        let cfg = CropConfig { mode, ..CropConfig::for_format(args.format, args.crop_size) };
+        let c = test_crop(&s, &cfg);
+        let e = args.crop_size as f64 - 0.5;
+        let corners = [(-0.5, -0.5), (e, -0.5), (e, e), (-0.5, e)]
+            .map(|(x, y)| c.transform.to_original(Point::new(x, y)));
+        for k in 0..4 {
+            draw_line(&mut img, corners[k], corners[(k + 1) % 4], [255, 220, 0], 2);
+        }
+    }
+    grasp_dataset::io::write_rgb_png(&args.out, &img)?;
+    println!(
+        "wrote {} ({}: {} positive, {} negative rectangles; jaws red, opening axis blue, sides green)",
+        args.out.display(),
+        s.id,
+        s.positives.len(),
+        if args.negatives { s.negatives.len() } else { 0 }
+    );
+    Ok(())
+}

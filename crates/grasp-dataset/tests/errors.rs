@@ -1,0 +1,95 @@
+//! Malformed data sets give clear errors naming the file, never panics.
+mod common;
+
+use common::TempDir;
+use grasp_dataset::io::{write_depth_tiff, write_rgb_png};
+use grasp_dataset::{open, stats, DatasetError, DatasetFormat};
+use ndarray::{Array2, Array3};
+use std::path::Path;
+
+fn cornell_sample(dir: &Path, id: &str, rows: usize, cols: usize) {
+    std::fs::create_dir_all(dir).unwrap();
+    write_rgb_png(&dir.join(format!("{id}r.png")), &Array3::from_elem((rows, cols, 3), 128u8)).unwrap();
+    write_depth_tiff(&dir.join(format!("{id}d.tiff")), &Array2::from_elem((rows, cols), 0.6f32)).unwrap();
+    std::fs::write(dir.join(format!("{id}cpos.txt")), "1 1\n9 1\n9 5\n1 5\n").unwrap();
+    std::fs::write(dir.join(format!("{id}cneg.txt")), "").unwrap();
+}
+
+#[test]
+fn missing_and_empty_folders() {
+    let tmp = TempDir::new("errors-empty");
+    let e = open(DatasetFormat::Cornell, &tmp.path().join("nope")).err().unwrap();
+    assert!(matches!(e, DatasetError::MissingFile { .. }), "{e}");
+    let e = open(DatasetFormat::Cornell, tmp.path()).err().unwrap();
+    assert!(matches!(e, DatasetError::Empty { .. }) && e.to_string().contains("pcdXXXXr.png"), "{e}");
+    let e = open(DatasetFormat::Jacquard, tmp.path()).err().unwrap();
+    assert!(matches!(e, DatasetError::Empty { .. }), "{e}");
+    assert!("coco".parse::<DatasetFormat>().is_err());
+}
+
+#[test]
+fn cornell_label_errors_name_file_and_line() {
+    let tmp = TempDir::new("errors-labels");
+    let dir = tmp.path().join("01");
+    cornell_sample(&dir, "pcd0100", 20, 30);
+    let ds = open(DatasetFormat::Cornell, tmp.path()).unwrap();
+    assert_eq!(ds.get(0).unwrap().positives.len(), 1);
+    std::fs::write(dir.join("pcd0100cpos.txt"), "1 1\n9 1\n9 5\n").unwrap();
+    let e = ds.get(0).unwrap_err();
+    assert!(
+        matches!(e, DatasetError::OddCornerLines { lines: 3, .. })
+            && e.to_string().contains("pcd0100cpos.txt"),
+        "{e}"
+    );
+    std::fs::write(dir.join("pcd0100cpos.txt"), "1 1\n9 1\n9 five\n1 5\n").unwrap();
+    let e = stats(DatasetFormat::Cornell, tmp.path()).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("pcd0100cpos.txt") && msg.contains("line 3") && msg.contains("9 five"), "{msg}");
+    std::fs::remove_file(dir.join("pcd0100cpos.txt")).unwrap();
+    let e = ds.get(0).unwrap_err();
+    assert!(matches!(e, DatasetError::MissingFile { .. }) && e.to_string().contains("cpos.txt"), "{e}");
+}
+
+#[test]
+fn cornell_image_errors() {
+    let tmp = TempDir::new("errors-images");
+    let dir = tmp.path().join("01");
+    cornell_sample(&dir, "pcd0100", 20, 30);
+    let ds = open(DatasetFormat::Cornell, tmp.path()).unwrap();
+    write_depth_tiff(&dir.join("pcd0100d.tiff"), &Array2::from_elem((21, 30), 0.6f32)).unwrap();
+    let e = ds.get(0).unwrap_err();
+    assert!(matches!(e, DatasetError::SizeMismatch { depth_rows: 21, rgb_rows: 20, .. }), "{e}");
+    std::fs::remove_file(dir.join("pcd0100d.tiff")).unwrap();
+    let e = ds.get(0).unwrap_err();
+    assert!(matches!(e, DatasetError::MissingFile { .. }) && e.to_string().contains("d.tiff"), "{e}");
+    std::fs::write(dir.join("pcd0100.txt"), "FIELDS x y z rgb index\nDATA ascii\n1 2 3 4 5 6\n").unwrap();
+    let e = ds.get(0).unwrap_err();
+    assert!(e.to_string().contains("pcd0100.txt") && e.to_string().contains("line 3"), "{e}");
+    std::fs::write(dir.join("pcd0100d.tiff"), b"not a tiff").unwrap();
+    let e = ds.get(0).unwrap_err();
+    assert!(matches!(e, DatasetError::Image { .. }) && e.to_string().contains("pcd0100d.tiff"), "{e}");
+    std::fs::write(dir.join("pcd0100r.png"), b"\x89PNG broken").unwrap();
+    let e = ds.get(0).unwrap_err();
+    assert!(matches!(e, DatasetError::Image { .. }) && e.to_string().contains("pcd0100r.png"), "{e}");
+    let e = ds.get(5).unwrap_err();
+    assert!(matches!(e, DatasetError::IndexOutOfRange { index: 5, len: 1 }), "{e}");
+}
+
+#[test]
+fn jacquard_malformed_grasps() {
+    let tmp = TempDir::new("errors-jacquard");
+    let dir = tmp.path().join("abc");
+    std::fs::create_dir_all(&dir).unwrap();
+    write_rgb_png(&dir.join("0_abc_RGB.png"), &Array3::from_elem((8, 8, 3), 1u8)).unwrap();
+    write_depth_tiff(&dir.join("0_abc_perfect_depth.tiff"), &Array2::from_elem((8, 8), 1.5f32)).unwrap();
+    std::fs::write(dir.join("0_abc_grasps.txt"), "1;2;3;4;5\r\n1;2;3;4\r\n").unwrap();
+    let ds = open(DatasetFormat::Jacquard, tmp.path()).unwrap();
+    assert_eq!(ds.object_id(0), "abc");
+    let e = ds.get(0).unwrap_err();
+    assert!(e.to_string().contains("0_abc_grasps.txt") && e.to_string().contains("line 2"), "{e}");
+    std::fs::write(dir.join("0_abc_grasps.txt"), "1;2;3;4;5\r\nNaN;2;3;4;5\r\n").unwrap();
+    let s = ds.get(0).unwrap();
+    assert_eq!(s.positives.len(), 1);
+    assert!(s.mask.is_none());
+    assert_eq!(stats(DatasetFormat::Jacquard, tmp.path()).unwrap().dropped_nan_grasps, 1);
+}
