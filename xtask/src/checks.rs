@@ -25,16 +25,22 @@ fn tch_free_crates_never_pull_in_torch() {
             .args(["tree", "--offline", "-e", "normal,build,dev", "--prefix", "none", "-p", krate])
             .output()
             .expect("cargo tree runs");
-        assert!(out.status.success(), "cargo tree -p {krate} failed: {}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "cargo tree -p {krate} failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let tree = String::from_utf8_lossy(&out.stdout);
-        let bad: Vec<&str> = tree.lines().filter(|l| l.starts_with("tch ") || l.starts_with("torch-sys ")).collect();
+        let bad: Vec<&str> =
+            tree.lines().filter(|l| l.starts_with("tch ") || l.starts_with("torch-sys ")).collect();
         assert!(bad.is_empty(), "{krate} depends on libtorch through: {bad:?}");
     }
 }
 
 #[test]
 fn architecture_doc_has_a_row_per_crate() {
-    let doc = std::fs::read_to_string(workspace_root().join("docs/ARCHITECTURE.md")).expect("docs/ARCHITECTURE.md");
+    let doc =
+        std::fs::read_to_string(workspace_root().join("docs/ARCHITECTURE.md")).expect("docs/ARCHITECTURE.md");
     for name in crate_dirs() {
         let row = format!("| `{name}` |");
         assert!(doc.contains(&row), "docs/ARCHITECTURE.md has no row for crate {name}");
@@ -48,7 +54,11 @@ fn every_crate_has_a_crate_doc_comment() {
         let root = ["lib.rs", "main.rs"].iter().map(|f| dir.join(f)).find(|p| p.exists());
         let root = root.unwrap_or_else(|| panic!("crate {name} has neither src/lib.rs nor src/main.rs"));
         let text = std::fs::read_to_string(&root).unwrap();
-        assert!(text.trim_start().starts_with("//!"), "{} does not start with a crate doc comment", root.display());
+        assert!(
+            text.trim_start().starts_with("//!"),
+            "{} does not start with a crate doc comment",
+            root.display()
+        );
     }
 }
 
@@ -58,18 +68,37 @@ fn ci_runs_exactly_the_readme_test_command() {
     let ci = std::fs::read_to_string(workspace_root().join(".ci/run")).unwrap();
     assert!(readme.contains("cargo xtask test"), "README.md does not show `cargo xtask test`");
     assert!(readme.contains("cargo xtask train"), "README.md does not show `cargo xtask train`");
-    let commands: Vec<&str> =
-        ci.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with('#') && !l.starts_with("set ") && !l.starts_with("cd ")).collect();
+    let commands: Vec<&str> = ci
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#') && !l.starts_with("set ") && !l.starts_with("cd "))
+        .collect();
     assert_eq!(commands, ["cargo xtask test"], ".ci/run must run exactly the README's test command");
 }
 
 #[test]
 fn top_level_holds_only_the_agreed_entries() {
     let allowed = [
-        "Cargo.toml", "Cargo.lock", "crates", "xtask", "datasets", "docs", ".github", "README.md", ".ci", ".cargo",
-        "LICENSE-MIT", "LICENSE-APACHE", ".gitignore", ".rustfmt.toml", ".git", "target", "runs",
+        "Cargo.toml",
+        "Cargo.lock",
+        "crates",
+        "xtask",
+        "datasets",
+        "docs",
+        ".github",
+        "README.md",
+        ".ci",
+        ".cargo",
+        "LICENSE-MIT",
+        "LICENSE-APACHE",
+        ".gitignore",
+        ".rustfmt.toml",
+        ".git",
+        "target",
+        "runs",
     ];
-    let out = Command::new("git").current_dir(workspace_root()).args(["ls-files"]).output().expect("git runs");
+    let out =
+        Command::new("git").current_dir(workspace_root()).args(["ls-files"]).output().expect("git runs");
     let files = String::from_utf8_lossy(&out.stdout);
     for top in files.lines().filter_map(|l| l.split('/').next()) {
         assert!(allowed.contains(&top), "unexpected top-level entry tracked: {top}");

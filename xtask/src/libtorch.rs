@@ -52,7 +52,8 @@ fn install(root: &Path, target: &Path) -> Result<()> {
         .into_iter()
         .find(|p| Command::new(p).arg("--version").output().is_ok_and(|o| o.status.success()))
         .ok_or("libtorch is needed and is installed with pip, but neither python3 nor python was found: install Python 3 (with pip), or set LIBTORCH to an existing libtorch")?;
-    let pip_ok = Command::new(python).args(["-m", "pip", "--version"]).output().is_ok_and(|o| o.status.success());
+    let pip_ok =
+        Command::new(python).args(["-m", "pip", "--version"]).output().is_ok_and(|o| o.status.success());
     if !pip_ok {
         return Err(format!(
             "libtorch is installed with pip, but `{python} -m pip` is not available: install pip (e.g. `apt-get install python3-pip`), or set LIBTORCH to an existing libtorch"
@@ -79,7 +80,10 @@ fn install(root: &Path, target: &Path) -> Result<()> {
         return Err(format!("pip install torch=={TORCH_VERSION} failed ({st})"));
     }
     if !looks_like_libtorch(&partial.join("torch")) {
-        return Err(format!("pip installed torch into {}, but it has no torch/lib/libtorch_cpu.so", partial.display()));
+        return Err(format!(
+            "pip installed torch into {}, but it has no torch/lib/libtorch_cpu.so",
+            partial.display()
+        ));
     }
     std::fs::rename(&partial, target)
         .map_err(|e| format!("cannot move {} to {}: {e}", partial.display(), target.display()))

@@ -6,7 +6,11 @@ use clap::{Parser, Subcommand};
 mod cmd;
 
 #[derive(Parser, Debug)]
-#[command(name = "grasp", version, about = "Robot grasp detection: Gaussian-guided labels, deformable convolution, global-local fusion")]
+#[command(
+    name = "grasp",
+    version,
+    about = "Robot grasp detection: Gaussian-guided labels, deformable convolution, global-local fusion"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -56,7 +56,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let show = |p: &Option<PathBuf>| p.as_ref().map_or("not found".into(), |p| p.display().to_string());
         println!("libtorch:       {}", show(&report.libtorch_lib));
         println!("torch version:  {}", report.torch_version.as_deref().unwrap_or("unknown"));
-        println!("CUDA:           {} ({} devices, cuDNN {})", report.cuda_available, report.cuda_devices, report.cudnn_available);
+        println!(
+            "CUDA:           {} ({} devices, cuDNN {})",
+            report.cuda_available, report.cuda_devices, report.cudnn_available
+        );
         println!("threads:        {}", report.threads);
         println!("tensor check:   {}", if report.tensor_check { "ok" } else { "FAILED" });
     }
