@@ -1,0 +1,107 @@
+//! `grasp bench-infer`: inference time per image at batch 1, and the decode time.
+use grasp_labels::{decode, decode_cos_sin, DecodeConfig};
+use grasp_net::bench::{bench_infer, BenchConfig};
+use grasp_net::{InferenceOptions, Layout, NetOutput, Precision};
+use ndarray::{Array2, Array3};
+use tch::Tensor;
+
+use super::model_info::ModelArgs;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    pub net: ModelArgs,
+    /// Input size S (pixels, a multiple of 4).
+    #[arg(long, default_value_t = 224)]
+    pub size: i64,
+    /// libtorch intra-op threads [default: libtorch's choice, one per core].
+    #[arg(long)]
+    pub threads: Option<i32>,
+    /// cpu, cuda or cuda:N.
+    #[arg(long, default_value = "cpu")]
+    pub device: String,
+    /// fp32 or bf16.
+    #[arg(long, default_value = "fp32")]
+    pub precision: String,
+    /// channels-last (fast) or nchw (eager PyTorch's default).
+    #[arg(long, default_value = "channels-last")]
+    pub layout: String,
+    /// Keep batch norm as a separate op instead of folding it into the conv.
+    #[arg(long)]
+    pub no_fold_bn: bool,
+    /// Timed forward passes (at least 50).
+    #[arg(long, default_value_t = 50)]
+    pub iters: usize,
+    /// Untimed passes first.
+    #[arg(long, default_value_t = 5)]
+    pub warmup: usize,
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn array2(t: &Tensor) -> anyhow::Result<Array2<f32>> {
+    // [1, 1, H, W] -> H x W
+    let s = t.size();
+    let v = Vec::<f32>::try_from(&t.flatten(0, -1))?;
+    Ok(Array2::from_shape_vec((s[2] as usize, s[3] as usize), v)?)
+}
+
+fn array3(t: &Tensor) -> anyhow::Result<Array3<f32>> {
+    // [1, K, H, W] -> K x H x W
+    let s = t.size();
+    let v = Vec::<f32>::try_from(&t.flatten(0, -1))?;
+    Ok(Array3::from_shape_vec((s[1] as usize, s[2] as usize, s[3] as usize), v)?)
+}
+
+/// Full-size maps to grasps, including the copy out of libtorch.
+fn decode_full(out: &NetOutput, cfg: &DecodeConfig) -> anyhow::Result<usize> {
+    let s = out.full().map(|t| t.to_device(tch::Device::Cpu));
+    let quality = array2(&s.quality)?;
+    let width = array2(&s.width)?;
+    let grasps = match (&s.angle, &s.cos2, &s.sin2) {
+        (Some(a), _, _) => decode(quality.view(), array3(a)?.view(), width.view(), cfg),
+        (None, Some(c), Some(si)) => {
+            decode_cos_sin(quality.view(), array2(c)?.view(), array2(si)?.view(), width.view(), cfg)
+        }
+        _ => anyhow::bail!("the output has no angle maps"),
+    };
+    Ok(grasps.len())
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let net = args.net.config()?;
+    if let Some(n) = args.threads {
+        anyhow::ensure!(n >= 1, "--threads must be >= 1");
+        tch::set_num_threads(n);
+    }
+    let device = grasp_net::parse_device(&args.device)?;
+    let precision: Precision = args.precision.parse()?;
+    let layout: Layout = args.layout.parse()?;
+    let options = InferenceOptions { device, precision, layout, fold_bn: !args.no_fold_bn };
+    let mut decode_cfg = DecodeConfig::new(args.size as usize);
+    decode_cfg.angle_bins = net.angle_bins as usize;
+    let decode_fn =
+        |out: &NetOutput| decode_full(out, &decode_cfg).expect("decoding the network's own output maps");
+    let cfg = BenchConfig { net, size: args.size, options, warmup: args.warmup, iters: args.iters };
+    let report = bench_infer(&cfg, Some(&decode_fn))?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!(
+            "{} {}x{} {} {} {}{} threads {}: median {:.2} ms, p90 {:.2} ms, {:.1} GFLOP/s; decode {:.2} ms",
+            report.model,
+            report.size,
+            report.size,
+            report.device,
+            report.precision,
+            report.layout,
+            if report.fold_bn { " folded-BN" } else { "" },
+            report.threads,
+            report.median_ms,
+            report.p90_ms,
+            report.gflops_per_s,
+            report.decode_ms.unwrap_or(f64::NAN),
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,140 @@
+//! Which network, and its ablation switches.
+use std::str::FromStr;
+
+use crate::error::NetError;
+
+/// The network family.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    /// The paper's net (section IV): deformable conv, GFAB + LFEB fusion, multi-scale heads.
+    Paper,
+    /// GR-ConvNet3 (Kumra et al.), the baseline: cos/sin angle heads, one output scale.
+    GrConvNet,
+}
+
+impl ModelKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Paper => "paper",
+            ModelKind::GrConvNet => "grconvnet",
+        }
+    }
+}
+
+impl std::fmt::Display for ModelKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for ModelKind {
+    type Err = NetError;
+    fn from_str(s: &str) -> Result<Self, NetError> {
+        match s.to_ascii_lowercase().as_str() {
+            "paper" => Ok(ModelKind::Paper),
+            "grconvnet" => Ok(ModelKind::GrConvNet),
+            _ => Err(NetError::UnknownName { what: "model", got: s.into(), expected: "paper, grconvnet" }),
+        }
+    }
+}
+
+/// Network configuration. The switches `deformable`, `modulated`, `glff` and `multi_scale` only
+/// apply to [`ModelKind::Paper`]; GR-ConvNet ignores them (and `angle_bins`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct NetConfig {
+    pub model: ModelKind,
+    /// 4 = RGB-D, 1 = depth only, 3 = RGB only (the channel order is the data pipeline's).
+    pub input_channels: i64,
+    /// Channels at full size S; S/2 has twice, S/4 four times as many (32 -> 128 at S/4).
+    pub base_channels: i64,
+    /// K, the number of angle classes over [0, pi).
+    pub angle_bins: i64,
+    /// Deformable last 3x3 conv of the last residual block (a plain 3x3 conv when off).
+    pub deformable: bool,
+    /// DCNv2 modulation mask on the deformable conv.
+    pub modulated: bool,
+    /// GFAB + LFEB in each reconstruction stage (one 3x3 conv + ReLU when off).
+    pub glff: bool,
+    /// Heads at S/4, S/2 and S (only the S head when off).
+    pub multi_scale: bool,
+}
+
+impl NetConfig {
+    /// The paper's net: base 32, K = 18, DCNv1, GLFF, three scales.
+    pub fn paper(input_channels: i64) -> Self {
+        Self {
+            model: ModelKind::Paper,
+            input_channels,
+            base_channels: 32,
+            angle_bins: 18,
+            deformable: true,
+            modulated: false,
+            glff: true,
+            multi_scale: true,
+        }
+    }
+
+    /// GR-ConvNet3 with the official `channel_size = 32`.
+    pub fn grconvnet(input_channels: i64) -> Self {
+        Self {
+            model: ModelKind::GrConvNet,
+            input_channels,
+            base_channels: 32,
+            angle_bins: 18,
+            deformable: false,
+            modulated: false,
+            glff: false,
+            multi_scale: false,
+        }
+    }
+
+    /// The default configuration of `model`.
+    pub fn for_model(model: ModelKind, input_channels: i64) -> Self {
+        match model {
+            ModelKind::Paper => Self::paper(input_channels),
+            ModelKind::GrConvNet => Self::grconvnet(input_channels),
+        }
+    }
+
+    /// Number of output scales (1 or 3).
+    pub fn num_scales(&self) -> usize {
+        if self.model == ModelKind::Paper && self.multi_scale {
+            3
+        } else {
+            1
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), NetError> {
+        if self.input_channels < 1 {
+            return Err(NetError::Config(format!(
+                "input_channels must be >= 1, got {}",
+                self.input_channels
+            )));
+        }
+        // GFAB's bottleneck is C / 4 and LFEB's growth C / 2 at full size.
+        if self.base_channels < 4 || self.base_channels % 4 != 0 {
+            return Err(NetError::Config(format!(
+                "base_channels must be a positive multiple of 4, got {}",
+                self.base_channels
+            )));
+        }
+        if self.model == ModelKind::Paper && self.angle_bins < 1 {
+            return Err(NetError::Config(format!("angle_bins must be >= 1, got {}", self.angle_bins)));
+        }
+        if self.modulated && !self.deformable {
+            return Err(NetError::Config("modulated needs deformable".into()));
+        }
+        Ok(())
+    }
+
+    /// Whether the net maps an `size x size` input to outputs of the same size: both nets halve
+    /// the size twice, so it has to be a multiple of 4.
+    pub fn check_input_size(&self, size: i64) -> Result<(), NetError> {
+        if size < 8 || size % 4 != 0 {
+            return Err(NetError::Config(format!("input size must be a multiple of 4 and >= 8, got {size}")));
+        }
+        Ok(())
+    }
+}

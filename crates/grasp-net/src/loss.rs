@@ -1,0 +1,107 @@
+//! The multi-scale smooth-L1 loss (eq. 15-17).
+use tch::{Kind, Reduction, Tensor};
+
+use crate::model::{NetOutput, ScaleOutput};
+
+/// Labels at one scale, the same shapes as that scale's [`ScaleOutput`]: `angle` for the paper
+/// net, `cos2` and `sin2` for GR-ConvNet.
+pub struct ScaleTargets {
+    pub quality: Tensor,
+    pub angle: Option<Tensor>,
+    pub cos2: Option<Tensor>,
+    pub sin2: Option<Tensor>,
+    pub width: Tensor,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LossConfig {
+    /// Smooth-L1 threshold: `0.5 x^2 / beta` below `beta`, `|x| - 0.5 beta` above (PyTorch's
+    /// `smooth_l1_loss`; the paper's sigma is `1 / sqrt(beta)`). 0 gives plain L1.
+    pub beta: f64,
+}
+
+impl Default for LossConfig {
+    fn default() -> Self {
+        Self { beta: 1.0 }
+    }
+}
+
+/// The loss and its parts for logging, per scale in the order of [`NetOutput::scales`]
+/// (0 = full size). For GR-ConvNet `angle` is the cos(2 theta) loss plus the sin(2 theta) loss.
+pub struct LossParts {
+    pub total: Tensor,
+    pub quality: Vec<f64>,
+    pub angle: Vec<f64>,
+    pub width: Vec<f64>,
+}
+
+fn smooth_l1(pred: &Tensor, target: &Tensor, beta: f64, what: &str, scale: usize) -> Tensor {
+    assert_eq!(
+        pred.size(),
+        target.size(),
+        "multi_scale_loss: {what} target at scale {scale} has the wrong shape"
+    );
+    let target = target.to_device(pred.device()).to_kind(pred.kind());
+    pred.smooth_l1_loss(&target, Reduction::Mean, beta)
+}
+
+fn value(t: &Tensor) -> f64 {
+    t.detach().to_kind(Kind::Double).double_value(&[])
+}
+
+/// Per scale `L^s = SL1(quality) + SL1(angle) + SL1(width)` (each term a mean over its pixels and
+/// channels, as GR-ConvNet does, so scales of different sizes weigh the same; eq. 15 writes a sum,
+/// which only rescales), and `total = mean over the scales present` (eq. 17). Targets beyond the
+/// scales present are ignored, so one set of three-scale labels serves every configuration.
+///
+/// # Panics
+/// When fewer targets than output scales are given, a target's shape differs from its output, or
+/// the target lacks the angle representation the output has.
+pub fn multi_scale_loss(out: &NetOutput, targets: &[ScaleTargets], cfg: &LossConfig) -> LossParts {
+    assert!(
+        targets.len() >= out.scales.len(),
+        "multi_scale_loss: {} output scales but {} targets",
+        out.scales.len(),
+        targets.len()
+    );
+    let (mut quality, mut angle, mut width) = (Vec::new(), Vec::new(), Vec::new());
+    let mut total: Option<Tensor> = None;
+    for (s, (o, t)) in out.scales.iter().zip(targets).enumerate() {
+        let q = smooth_l1(&o.quality, &t.quality, cfg.beta, "quality", s);
+        let a = angle_loss(o, t, cfg.beta, s);
+        let w = smooth_l1(&o.width, &t.width, cfg.beta, "width", s);
+        quality.push(value(&q));
+        angle.push(value(&a));
+        width.push(value(&w));
+        let l = q + a + w;
+        total = Some(match total {
+            None => l,
+            Some(acc) => acc + l,
+        });
+    }
+    let total = total.expect("a network output has at least one scale") / out.scales.len() as f64;
+    LossParts { total, quality, angle, width }
+}
+
+fn angle_loss(o: &ScaleOutput, t: &ScaleTargets, beta: f64, s: usize) -> Tensor {
+    let need = |x: &Option<Tensor>, what: &str| -> Tensor {
+        x.as_ref()
+            .unwrap_or_else(|| {
+                panic!("multi_scale_loss: the output has {what} maps but the targets at scale {s} do not")
+            })
+            .shallow_clone()
+    };
+    let mut terms = Vec::new();
+    if let Some(a) = &o.angle {
+        terms.push(smooth_l1(a, &need(&t.angle, "angle"), beta, "angle", s));
+    }
+    if let Some(c) = &o.cos2 {
+        terms.push(smooth_l1(c, &need(&t.cos2, "cos2"), beta, "cos2", s));
+    }
+    if let Some(si) = &o.sin2 {
+        terms.push(smooth_l1(si, &need(&t.sin2, "sin2"), beta, "sin2", s));
+    }
+    let mut it = terms.into_iter();
+    let first = it.next().expect("a network output has an angle representation");
+    it.fold(first, |acc, x| acc + x)
+}

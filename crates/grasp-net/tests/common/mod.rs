@@ -1,0 +1,24 @@
+//! Configurations every network test runs through.
+#![allow(dead_code)]
+use grasp_net::NetConfig;
+
+/// (name, config): the paper net, each ablation, other inputs, and GR-ConvNet.
+pub fn all_configs() -> Vec<(&'static str, NetConfig)> {
+    let paper = NetConfig::paper(4);
+    vec![
+        ("paper", paper.clone()),
+        ("paper-modulated", NetConfig { modulated: true, ..paper.clone() }),
+        ("paper-no-deformable", NetConfig { deformable: false, ..paper.clone() }),
+        ("paper-no-glff", NetConfig { glff: false, ..paper.clone() }),
+        ("paper-single-scale", NetConfig { multi_scale: false, ..paper.clone() }),
+        ("paper-depth", NetConfig::paper(1)),
+        ("paper-rgb", NetConfig::paper(3)),
+        ("grconvnet", NetConfig::grconvnet(4)),
+        ("grconvnet-depth", NetConfig::grconvnet(1)),
+    ]
+}
+
+/// A cheap version of `cfg` for training-loop tests.
+pub fn tiny(cfg: &NetConfig) -> NetConfig {
+    NetConfig { base_channels: 8, angle_bins: 6, ..cfg.clone() }
+}
