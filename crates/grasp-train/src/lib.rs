@@ -1,2 +1,68 @@
 //! Training and evaluation loops: data pipeline to tensors, optimiser and schedule, atomic
 //! checkpoints with resume, evaluation with the sweeps of `grasp-metrics`, reports and plots.
+//!
+//! # Library use
+//! ```no_run
+//! use grasp_train::{evaluate_checkpoint, train, DatasetKind, EvalOptions, EvalRequest, TrainConfig};
+//!
+//! let mut cfg = TrainConfig::quick(DatasetKind::Synthetic);
+//! cfg.out = "runs/example".into();
+//! let outcome = train(&cfg).unwrap(); // trains, then evaluates `best` on the test part
+//! println!("{:?} {:?}", outcome.best_checkpoint, outcome.test.map(|t| t.summary.success_rate));
+//! let req = EvalRequest {
+//!     checkpoint: outcome.best_checkpoint,
+//!     dataset: DatasetKind::Cornell,
+//!     path: Some("../shared/datasets/cornell".into()),
+//!     split: None,
+//!     top_n: 1,
+//!     precision: grasp_net::Precision::Fp32,
+//!     device: tch::Device::Cpu,
+//!     options: EvalOptions::default(),
+//! };
+//! let (out, _ckpt) = evaluate_checkpoint(&req).unwrap();
+//! println!("{}", out.report.summary.success_rate);
+//! ```
+//!
+//! The run folder layout is documented in [`layout`]; checkpoints in [`checkpoint`]; the bf16
+//! mixed-precision step in [`engine`].
+//!
+//! # Determinism
+//! Weights are initialised from libtorch's generator seeded with `seed`; each sample's
+//! augmentation comes from a stream derived from (seed, epoch, position in the epoch) by the
+//! loader, so an epoch is the same whatever the number of workers, and a resumed run (weights,
+//! Adam moments and step, schedule restored) continues exactly as an uninterrupted one.
+
+pub mod adam;
+pub mod bench;
+pub mod checkpoint;
+mod config;
+pub mod data;
+pub mod engine;
+mod error;
+pub mod eval;
+pub mod export;
+mod fsutil;
+pub mod layout;
+pub mod log;
+pub mod plots;
+pub mod predict;
+pub mod predictor;
+pub mod report;
+pub mod schedule;
+mod train;
+
+pub use bench::{bench_train, BenchTrainConfig, BenchTrainReport};
+pub use checkpoint::{Checkpoint, CheckpointMeta};
+pub use config::{
+    AdamConfig, DataConfig, DatasetKind, DeviceKind, Preset, SplitKind, SynthSpec, TrainConfig,
+};
+pub use error::{Result, TrainError};
+pub use eval::{evaluate, evaluate_checkpoint, EvalOptions, EvalOutcome, EvalReport, EvalRequest};
+pub use export::{export, ExportInfo};
+pub use layout::RunLayout;
+pub use log::EpochRecord;
+pub use predict::{predict_files, Calibration, PredictOutput, PredictRequest};
+pub use predictor::Predictor;
+pub use train::{
+    train, train_with, BatchProgress, RunInfo, Silent, TrainObserver, TrainOptions, TrainOutcome,
+};

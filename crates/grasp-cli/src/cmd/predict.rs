@@ -1,0 +1,102 @@
+//! `grasp predict`: grasps of one RGB-D image in original pixels, an overlay image, and with
+//! calibration each grasp's gripper pose in the robot frame (library: `grasp_train::predict_files`).
+use anyhow::{Context, Result};
+use grasp_net::Precision;
+use grasp_train::{Calibration, DeviceKind, PredictRequest};
+use robot_pose::DepthKind;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Checkpoint: its .safetensors or .json sidecar, or a run folder (its best checkpoint).
+    #[arg(long, value_name = "FILE")]
+    pub checkpoint: PathBuf,
+    #[arg(long, value_name = "IMG")]
+    pub rgb: PathBuf,
+    /// Depth aligned to the RGB image: float32 TIFF in metres (uint16 taken as millimetres).
+    #[arg(long, value_name = "TIFF")]
+    pub depth: PathBuf,
+    #[arg(long, default_value_t = 1)]
+    pub top_n: usize,
+    #[arg(long, default_value = "fp32")]
+    pub precision: Precision,
+    #[arg(long, default_value = "cpu")]
+    pub device: DeviceKind,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the image with the grasps and the quality map (PNG).
+    #[arg(long, value_name = "OUT.png")]
+    pub overlay: Option<PathBuf>,
+    /// ROS camera_info YAML of the camera: with --robot-from-camera, each grasp gets its robot-frame pose.
+    #[arg(long, value_name = "CAM.yaml", requires = "robot_from_camera")]
+    pub camera_info: Option<PathBuf>,
+    /// robot_from_camera transform (JSON or YAML, see `grasp pose`).
+    #[arg(long, value_name = "T.json", requires = "camera_info")]
+    pub robot_from_camera: Option<PathBuf>,
+    /// What the depth values measure: z along the optical axis, or range along the ray (Cornell d.tiff).
+    #[arg(long, value_enum, default_value_t = DepthKindArg::Z)]
+    pub depth_kind: DepthKindArg,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum DepthKindArg {
+    Z,
+    Range,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let calibration = match (&a.camera_info, &a.robot_from_camera) {
+        (Some(c), Some(t)) => Some(Calibration {
+            camera_info: c.clone(),
+            robot_from_camera: t.clone(),
+            pose: grasp_train::predict::pose_config(match a.depth_kind {
+                DepthKindArg::Z => DepthKind::ZDepth,
+                DepthKindArg::Range => DepthKind::Range,
+            }),
+        }),
+        _ => None,
+    };
+    let req = PredictRequest {
+        checkpoint: a.checkpoint.clone(),
+        rgb: a.rgb.clone(),
+        depth: a.depth.clone(),
+        top_n: a.top_n.max(1),
+        precision: a.precision,
+        device: a.device.device()?,
+        overlay: a.overlay.clone(),
+        calibration,
+    };
+    let out =
+        grasp_train::predict_files(&req).with_context(|| format!("predicting on {}", a.rgb.display()))?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(());
+    }
+    println!(
+        "{} grasps in {} ({}x{} px), {:.1} ms",
+        out.grasps.len(),
+        out.rgb,
+        out.image_cols,
+        out.image_rows,
+        out.ms
+    );
+    for g in &out.grasps {
+        print!(
+            "#{} centre ({:.1}, {:.1}) px  angle {:.1} deg  length {:.1} px  jaw {:.1} px  quality {:.3}",
+            g.rank, g.x, g.y, g.theta_deg, g.length_px, g.jaw_px, g.quality
+        );
+        match (&g.pose, &g.pose_error) {
+            (Some(p), _) => println!(
+                "  robot ({:.4}, {:.4}, {:.4}) m, width {:.4} m",
+                p.center_in_robot[0], p.center_in_robot[1], p.center_in_robot[2], p.width_m
+            ),
+            (None, Some(e)) => println!("  (no pose: {e})"),
+            _ => println!(),
+        }
+    }
+    if let Some(o) = &out.overlay {
+        println!("overlay: {o}");
+    }
+    Ok(())
+}

@@ -1,0 +1,213 @@
+//! What `reproduce` trains: every variant on every data set with every seed, and the budgets.
+use grasp_labels::LabelMode;
+use grasp_net::{ModelKind, Precision};
+use grasp_train::{DatasetKind, EvalReport, SplitKind, TrainConfig};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Budget {
+    Quick,
+    Full,
+}
+
+/// The paper net, the ablations of its fig. 11 and its label comparison, and the baseline.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Variant {
+    Paper,
+    BinaryLabels,
+    Gauss2dLabels,
+    NoDcn,
+    NoGlff,
+    SingleScale,
+    GrConvNet,
+}
+
+impl Variant {
+    pub const ALL: [Variant; 7] = [
+        Variant::Paper,
+        Variant::BinaryLabels,
+        Variant::Gauss2dLabels,
+        Variant::NoDcn,
+        Variant::NoGlff,
+        Variant::SingleScale,
+        Variant::GrConvNet,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Variant::Paper => "paper",
+            Variant::BinaryLabels => "binary-labels",
+            Variant::Gauss2dLabels => "gauss2d-labels",
+            Variant::NoDcn => "no-dcn",
+            Variant::NoGlff => "no-glff",
+            Variant::SingleScale => "single-scale",
+            Variant::GrConvNet => "grconvnet",
+        }
+    }
+
+    pub fn describe(self) -> &'static str {
+        match self {
+            Variant::Paper => "paper net: ggt labels, DCN, GLFF, multi-scale loss",
+            Variant::BinaryLabels => "paper net with GG-CNN binary quality labels",
+            Variant::Gauss2dLabels => "paper net with 2-D Gaussian quality labels (Cao et al.)",
+            Variant::NoDcn => "paper net, plain 3x3 conv instead of the deformable one",
+            Variant::NoGlff => "paper net without global-local feature fusion",
+            Variant::SingleScale => "paper net, loss on the full-size output only",
+            Variant::GrConvNet => "GR-ConvNet3 (cos/sin angle, binary labels)",
+        }
+    }
+
+    fn apply(self, c: &mut TrainConfig) {
+        match self {
+            Variant::Paper => {}
+            Variant::BinaryLabels => c.labels = LabelMode::Binary,
+            Variant::Gauss2dLabels => c.labels = LabelMode::Gauss2d,
+            Variant::NoDcn => c.net.deformable = false,
+            Variant::NoGlff => c.net.glff = false,
+            Variant::SingleScale => c.net.multi_scale = false,
+            Variant::GrConvNet => {
+                // Same width as the paper net of this budget, so the comparison is of designs.
+                let width = c.net.base_channels;
+                c.set_model(ModelKind::GrConvNet);
+                c.net.base_channels = width;
+                c.labels = LabelMode::Binary;
+            }
+        }
+    }
+}
+
+pub const QUICK_SIZE: usize = 96;
+pub const QUICK_BASE_CHANNELS: i64 = 16;
+pub const QUICK_EPOCHS: usize = 8;
+pub const QUICK_SYNTH_IMAGES: usize = 160;
+const QUICK_EXTRA_SYNTH: usize = 96;
+
+pub const DATASETS: [DatasetKind; 3] = [DatasetKind::Synthetic, DatasetKind::Cornell, DatasetKind::Jacquard];
+
+#[derive(Clone, Debug)]
+pub struct RunSpec {
+    pub dataset: DatasetKind,
+    pub variant: Variant,
+    pub seed: u64,
+    pub config: TrainConfig,
+}
+
+/// What one run leaves in `result.json`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RunResult {
+    pub dataset: DatasetKind,
+    pub variant: Variant,
+    pub seed: u64,
+    /// The configuration it was trained with, so a changed budget is trained again.
+    pub fingerprint: String,
+    pub eval: EvalReport,
+    pub train_wall_s: f64,
+    pub epochs: usize,
+}
+
+/// The settings of a budget on one data set, before the variant is applied. Every variant and
+/// seed of a data set shares data, split (split seed 0), crop, epochs and schedule.
+pub fn base_config(
+    budget: Budget,
+    dataset: DatasetKind,
+    cornell: &Path,
+    jacquard: &Path,
+    work: &Path,
+) -> TrainConfig {
+    let mut c = match budget {
+        Budget::Full => TrainConfig::paper(dataset),
+        Budget::Quick => {
+            let mut c = TrainConfig::quick(dataset);
+            // 63 runs in about an hour on 2 quiet cores: 96 px inputs (the 224 px window
+            // resampled), a net of half the paper's width, few epochs.
+            c.size = QUICK_SIZE;
+            c.net.base_channels = QUICK_BASE_CHANNELS;
+            c.epochs = QUICK_EPOCHS;
+            c.lr_patience = 2;
+            c.precision = Precision::Bf16;
+            c.data.synth.count = QUICK_SYNTH_IMAGES;
+            c
+        }
+    };
+    c.data.split_seed = 0;
+    c.data.synth.seed = 0;
+    match dataset {
+        DatasetKind::Synthetic => {
+            c.data.split = SplitKind::Image;
+            c.data.path = Some(work.join("data").join(c.data.synth.cache_key()));
+        }
+        DatasetKind::Cornell => {
+            c.data.path = Some(cornell.to_path_buf());
+            c.data.split = SplitKind::Image;
+            c.data.train_fraction = 0.75;
+            c.data.extra_synthetic = if budget == Budget::Quick { QUICK_EXTRA_SYNTH } else { 800 };
+        }
+        DatasetKind::Jacquard => {
+            c.data.path = Some(jacquard.to_path_buf());
+            // Object-wise: the test objects are never seen in training.
+            c.data.split = SplitKind::Object;
+            c.data.train_fraction = 0.6;
+            c.data.extra_synthetic = if budget == Budget::Quick { QUICK_EXTRA_SYNTH } else { 800 };
+            // Jacquard's 1024 px views show the object over about 600 px.
+            c.window_px = Some(if budget == Budget::Quick { 640.0 } else { 1024.0 });
+        }
+    }
+    c
+}
+
+pub fn runs(budget: Budget, seeds: u64, cornell: &Path, jacquard: &Path, work: &Path) -> Vec<RunSpec> {
+    let mut out = Vec::new();
+    for dataset in DATASETS {
+        for variant in Variant::ALL {
+            for seed in 0..seeds {
+                let mut config = base_config(budget, dataset, cornell, jacquard, work);
+                variant.apply(&mut config);
+                config.seed = seed;
+                out.push(RunSpec { dataset, variant, seed, config });
+            }
+        }
+    }
+    out
+}
+
+/// The configuration without the fields that do not change what is learned.
+pub fn fingerprint(c: &TrainConfig) -> String {
+    let mut c = c.clone();
+    c.out = Default::default();
+    c.threads = None;
+    c.workers = 0;
+    serde_json::to_string(&c).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_variant_differs_from_the_paper_net_in_one_respect() {
+        let p = Path::new("/data");
+        let base = base_config(Budget::Quick, DatasetKind::Synthetic, p, p, p);
+        for v in Variant::ALL.into_iter().skip(1) {
+            let mut c = base.clone();
+            v.apply(&mut c);
+            assert_ne!(fingerprint(&c), fingerprint(&base), "{} changes nothing", v.name());
+        }
+    }
+
+    #[test]
+    fn seeds_share_data_split_and_schedule() {
+        let p = Path::new("/data");
+        let runs = runs(Budget::Quick, 3, p, p, p);
+        assert_eq!(runs.len(), 3 * 7 * 3);
+        for r in &runs {
+            let first = runs.iter().find(|s| s.dataset == r.dataset).unwrap();
+            assert_eq!(r.config.data.split_seed, first.config.data.split_seed);
+            assert_eq!(r.config.data.path, first.config.data.path);
+            assert_eq!(r.config.epochs, first.config.epochs);
+            assert_eq!(r.config.size, first.config.size);
+        }
+    }
+}

@@ -1,0 +1,297 @@
+//! `grasp train`: trains a model (library: `grasp_train::train_with`), with a progress bar, and
+//! ends by printing where the model, the report and the plots are.
+use anyhow::{Context, Result};
+use grasp_dataset::InputMode;
+use grasp_labels::LabelMode;
+use grasp_net::{ModelKind, Precision};
+use grasp_train::{
+    BatchProgress, DatasetKind, DeviceKind, EpochRecord, Preset, RunInfo, SplitKind, TrainConfig,
+    TrainObserver, TrainOptions,
+};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Settings group: `paper` (section V-B: S = 224, 60 epochs, fp32) or `quick` (a useful
+    /// model in about ten minutes on a 2-core CPU); the flags below override it.
+    #[arg(long, default_value = "paper")]
+    pub preset: Preset,
+    #[arg(long, default_value = "synthetic")]
+    pub dataset: DatasetKind,
+    /// Data set folder (Cornell or Jacquard layout); for synthetic, where to write the generated set.
+    #[arg(long, value_name = "DIR")]
+    pub path: Option<PathBuf>,
+    #[arg(long)]
+    pub model: Option<ModelKind>,
+    /// Quality labels (paper net): ggt (this paper), binary (GG-CNN), gauss2d (Cao et al.).
+    #[arg(long)]
+    pub labels: Option<LabelMode>,
+    /// Ablation: a plain 3x3 conv instead of the deformable one.
+    #[arg(long)]
+    pub no_dcn: bool,
+    /// Ablation: no global-local feature fusion.
+    #[arg(long)]
+    pub no_glff: bool,
+    /// Ablation: only the full-size output head.
+    #[arg(long)]
+    pub single_scale: bool,
+    #[arg(long)]
+    pub input: Option<InputMode>,
+    /// Network input side in pixels (a multiple of 4).
+    #[arg(long)]
+    pub size: Option<usize>,
+    /// Side of the crop window in original pixels, resampled to --size (default: --size, 1:1).
+    #[arg(long, value_name = "PX")]
+    pub window: Option<f64>,
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    #[arg(long)]
+    pub batch: Option<usize>,
+    #[arg(long)]
+    pub lr: Option<f64>,
+    #[arg(long)]
+    pub split: Option<SplitKind>,
+    /// Fraction of the images (or objects) for training; the rest is the held-apart test part.
+    #[arg(long)]
+    pub train_fraction: Option<f64>,
+    /// Fraction of the training part held out for validation (schedule and best checkpoint).
+    #[arg(long)]
+    pub val_fraction: Option<f64>,
+    /// fp32, or bf16 mixed precision (fp32 master weights).
+    #[arg(long)]
+    pub precision: Option<Precision>,
+    #[arg(long, default_value = "cpu")]
+    pub device: DeviceKind,
+    /// libtorch threads (default: libtorch's choice).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Data loader threads (0 = one per core).
+    #[arg(long)]
+    pub workers: Option<usize>,
+    /// Seed of the weights' initialisation and the augmentation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Number of synthetic scenes (--dataset synthetic).
+    #[arg(long, value_name = "N")]
+    pub synthetic_count: Option<usize>,
+    /// Seed of the synthetic scenes (default 0: the same data whatever --seed).
+    #[arg(long, value_name = "S")]
+    pub synthetic_seed: Option<u64>,
+    /// Add N synthetic scenes to the training part (e.g. to train on real Cornell plus synthetic).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub extra_synthetic: usize,
+    /// Use only the first N images of the data set.
+    #[arg(long, value_name = "N")]
+    pub max_images: Option<usize>,
+    /// Predictions per image that may match in the validation and test evaluations.
+    #[arg(long, default_value_t = 1)]
+    pub top_n: usize,
+    /// Run folder (default runs/<preset>, or runs/<preset>-2, -3, ... when that one holds a run).
+    #[arg(long, value_name = "runs/NAME")]
+    pub out: Option<PathBuf>,
+    /// Continue the run in --out from its last checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    /// Skip the final evaluation, report and plots.
+    #[arg(long)]
+    pub no_eval: bool,
+    /// Print the outcome as one JSON object at the end.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn default_out(preset: Preset) -> PathBuf {
+    let base = PathBuf::from("runs").join(preset.name());
+    let taken =
+        |p: &PathBuf| p.join("checkpoints").join("last.json").exists() || p.join("config.json").exists();
+    if !taken(&base) {
+        return base;
+    }
+    (2..)
+        .map(|i| PathBuf::from("runs").join(format!("{}-{i}", preset.name())))
+        .find(|p| !taken(p))
+        .unwrap_or(base)
+}
+
+pub fn config_from_args(a: &Args) -> Result<TrainConfig> {
+    let mut c = TrainConfig::preset(a.preset, a.dataset);
+    if let Some(i) = a.input {
+        c.set_input(i);
+    }
+    if let Some(m) = a.model {
+        c.set_model(m);
+        if m == ModelKind::GrConvNet && a.labels.is_none() {
+            c.labels = LabelMode::Binary;
+        }
+    }
+    if let Some(l) = a.labels {
+        c.labels = l;
+    }
+    c.net.deformable &= !a.no_dcn;
+    c.net.glff &= !a.no_glff;
+    c.net.multi_scale &= !a.single_scale;
+    if let Some(s) = a.size {
+        c.size = s;
+    }
+    if a.window.is_some() {
+        c.window_px = a.window;
+    }
+    if let Some(v) = a.epochs {
+        c.epochs = v;
+    }
+    if let Some(v) = a.batch {
+        c.batch = v;
+    }
+    if let Some(v) = a.lr {
+        c.lr = v;
+    }
+    if let Some(v) = a.split {
+        c.data.split = v;
+    }
+    if let Some(v) = a.train_fraction {
+        c.data.train_fraction = v;
+    }
+    if let Some(v) = a.val_fraction {
+        c.data.val_fraction = v;
+    }
+    if let Some(v) = a.precision {
+        c.precision = v;
+    }
+    c.device = a.device;
+    c.threads = a.threads;
+    if let Some(w) = a.workers {
+        c.workers = w;
+    }
+    c.seed = a.seed;
+    c.data.path = a.path.clone();
+    if let Some(n) = a.synthetic_count {
+        c.data.synth.count = n;
+    }
+    if let Some(s) = a.synthetic_seed {
+        c.data.synth.seed = s;
+    }
+    c.data.extra_synthetic = a.extra_synthetic;
+    c.data.max_images = a.max_images;
+    c.top_n = a.top_n.max(1);
+    c.final_eval = !a.no_eval;
+    c.out = match &a.out {
+        Some(o) => o.clone(),
+        None if a.resume => PathBuf::from("runs").join(a.preset.name()),
+        None => default_out(a.preset),
+    };
+    c.validate()?;
+    Ok(c)
+}
+
+struct Bar {
+    pb: Option<ProgressBar>,
+    start_epoch: usize,
+    batches: usize,
+}
+
+impl Bar {
+    fn say(&self, line: &str) {
+        match &self.pb {
+            Some(pb) if !pb.is_hidden() => pb.println(line),
+            _ => eprintln!("{line}"),
+        }
+    }
+}
+
+impl TrainObserver for Bar {
+    fn on_start(&mut self, info: &RunInfo) {
+        self.start_epoch = info.start_epoch;
+        self.batches = info.batches_per_epoch;
+        let total = (info.epochs.saturating_sub(info.start_epoch) * info.batches_per_epoch) as u64;
+        let pb = ProgressBar::new(total);
+        pb.set_style(
+            ProgressStyle::with_template(
+                "{msg} [{bar:30}] {pos}/{len} batches, {elapsed} elapsed, ETA {eta}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        self.say(&format!(
+            "run {}: {} train / {} validation / {} test images, epochs {}..{}, {} batches per epoch",
+            info.run_dir.display(),
+            info.train_images,
+            info.val_images,
+            info.test_images,
+            info.start_epoch + 1,
+            info.epochs,
+            info.batches_per_epoch
+        ));
+        self.pb = Some(pb);
+    }
+
+    fn on_batch(&mut self, p: &BatchProgress) {
+        if let Some(pb) = &self.pb {
+            pb.set_message(format!(
+                "epoch {}/{} loss {:.4} (mean {:.4}) {:.1} samples/s",
+                p.epoch, p.epochs, p.loss, p.epoch_loss, p.samples_per_s
+            ));
+            pb.set_position(((p.epoch - 1 - self.start_epoch) * self.batches + p.batch) as u64);
+        }
+    }
+
+    fn on_epoch(&mut self, r: &EpochRecord) {
+        self.say(&format!(
+            "epoch {:>3}: lr {:.0e}  train loss {:.4}  val loss {}  val success {}  {:.1} samples/s  {:.0} s{}",
+            r.epoch,
+            r.lr,
+            r.train_loss,
+            r.val_loss.map_or("-".into(), |v| format!("{v:.4}")),
+            r.val_success.map_or("-".into(), |v| format!("{:.1} %", 100.0 * v)),
+            r.samples_per_s,
+            r.epoch_s,
+            if r.best { "  (best)" } else { "" }
+        ));
+    }
+
+    fn on_message(&mut self, msg: &str) {
+        self.say(msg);
+    }
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let cfg = config_from_args(&args)?;
+    let mut bar = Bar { pb: None, start_epoch: 0, batches: 0 };
+    let result = grasp_train::train_with(&cfg, &TrainOptions { resume: args.resume }, &mut bar);
+    if let Some(pb) = &bar.pb {
+        pb.finish_and_clear();
+    }
+    let outcome = result.with_context(|| format!("training into {}", cfg.out.display()))?;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&outcome)?);
+        return Ok(());
+    }
+    let weights = outcome.best_checkpoint.with_extension("safetensors");
+    println!(
+        "trained {} epochs in {:.0} s into {}",
+        outcome.epochs_completed,
+        outcome.wall_s,
+        outcome.run_dir.display()
+    );
+    if let (Some(e), Some(l)) = (outcome.best_epoch, outcome.best_val_loss) {
+        println!("best epoch {e} (validation loss {l:.4})");
+    }
+    println!("model:   {} (sidecar {})", weights.display(), outcome.best_checkpoint.display());
+    println!("resume:  {}", outcome.last_checkpoint.display());
+    if let Some(t) = &outcome.test {
+        println!(
+            "test:    {} images ({}): success {:.1} % (Jaccard 0.25 / 30 deg), at Jaccard 0.40: {}",
+            t.summary.images,
+            t.split,
+            100.0 * t.summary.success_rate,
+            t.summary.jaccard_sweep.get("0.40").map_or("-".into(), |v| format!("{:.1} %", 100.0 * v))
+        );
+    }
+    if let Some(r) = &outcome.report {
+        println!("report:  {}", r.display());
+    }
+    for p in &outcome.plots {
+        println!("plot:    {}", p.display());
+    }
+    Ok(())
+}

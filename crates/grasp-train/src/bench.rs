@@ -1,0 +1,220 @@
+//! `grasp bench-train`: training throughput (samples/s) of the paper net and GR-ConvNet at a given
+//! size and batch, network only and with the data pipeline (crop, augmentation, labels, batching
+//! in the loader's threads), fp32 and bf16 mixed precision, and the data pipeline alone.
+use crate::config::{DatasetKind, SynthSpec, TrainConfig};
+use crate::data::{ensure_synthetic, input_tensor, loader, target_tensors, ItemMaker};
+use crate::engine::Engine;
+use crate::error::{Result, TrainError};
+use grasp_dataset::{CachedDataset, DatasetFormat};
+use grasp_net::{ModelKind, Precision};
+use serde::Serialize;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// GR-ConvNet's PyTorch training step at batch 8, 224 px, 2 threads, fp32 on this machine
+/// (network only): 3.1 s, i.e. 2.6 samples/s (issue 7).
+pub const ANCHOR_GRCONVNET_PYTORCH_SAMPLES_PER_S: f64 = 2.6;
+
+#[derive(Clone, Debug)]
+pub struct BenchTrainConfig {
+    pub models: Vec<ModelKind>,
+    pub precisions: Vec<Precision>,
+    pub size: usize,
+    pub batch: usize,
+    /// Untimed steps first (allocator and oneDNN warm-up).
+    pub warmup: usize,
+    /// Timed steps per measurement.
+    pub iters: usize,
+    pub threads: Option<usize>,
+    /// Loader worker threads (0 = one per core).
+    pub workers: usize,
+    /// A Cornell-layout folder for the data pipeline; default a small synthetic set in the
+    /// system's temporary folder.
+    pub data: Option<PathBuf>,
+    pub synth_images: usize,
+    pub seed: u64,
+}
+
+impl Default for BenchTrainConfig {
+    fn default() -> Self {
+        Self {
+            models: vec![ModelKind::Paper, ModelKind::GrConvNet],
+            precisions: vec![Precision::Fp32, Precision::Bf16],
+            size: 224,
+            batch: 8,
+            warmup: 2,
+            iters: 5,
+            threads: None,
+            workers: 0,
+            data: None,
+            synth_images: 24,
+            seed: 0,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchTrainEntry {
+    pub model: String,
+    pub precision: String,
+    /// Fixed batch already in memory: forward, loss, backward, Adam.
+    pub network_samples_per_s: f64,
+    pub network_step_ms_median: f64,
+    /// The same steps fed by the loader (augmented crops, inputs and labels made in its threads).
+    pub with_data_samples_per_s: f64,
+    /// `with_data_samples_per_s` over the PyTorch GR-ConvNet anchor.
+    pub vs_anchor: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchTrainReport {
+    pub size: usize,
+    pub batch: usize,
+    pub threads: i32,
+    pub workers: usize,
+    pub iters: usize,
+    pub data: String,
+    pub entries: Vec<BenchTrainEntry>,
+    /// The loader alone, per model (the label maps differ): samples/s.
+    pub data_pipeline_samples_per_s: std::collections::BTreeMap<String, f64>,
+    pub anchor_grconvnet_pytorch_fp32_samples_per_s: f64,
+    /// bf16 with data over fp32 with data, per model.
+    pub bf16_speedup: std::collections::BTreeMap<String, f64>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
+}
+
+pub fn bench_train(cfg: &BenchTrainConfig) -> Result<BenchTrainReport> {
+    if cfg.iters == 0 || cfg.batch == 0 {
+        return Err(TrainError::Config("bench-train needs iters and batch of at least 1".into()));
+    }
+    if let Some(t) = cfg.threads {
+        tch::set_num_threads(t.max(1) as i32);
+    }
+    let dir = match &cfg.data {
+        Some(p) => p.clone(),
+        None => {
+            let spec =
+                SynthSpec { count: cfg.synth_images.max(cfg.batch), seed: cfg.seed, image_width_px: 640 };
+            let dir = std::env::temp_dir().join("grasp-bench-train").join(spec.cache_key());
+            ensure_synthetic(&dir, &spec)?;
+            dir
+        }
+    };
+    let dataset = Arc::new(CachedDataset::new(grasp_dataset::open(DatasetFormat::Cornell, &dir)?));
+    dataset.preload()?;
+    let n = grasp_dataset::Dataset::len(dataset.as_ref());
+    let mut entries = Vec::new();
+    let mut pipeline = std::collections::BTreeMap::new();
+    let mut speedup = std::collections::BTreeMap::new();
+    for &model in &cfg.models {
+        let mut tc = TrainConfig::paper(DatasetKind::Cornell);
+        tc.set_model(model);
+        tc.size = cfg.size;
+        tc.batch = cfg.batch;
+        tc.workers = cfg.workers;
+        tc.augment = grasp_dataset::AugmentConfig::strong();
+        let maker = ItemMaker { cfg: tc.clone(), augment: true, for_eval: false, with_targets: true };
+        let ld = loader(&dataset, (0..n).collect(), maker, cfg.batch, cfg.seed);
+        // The data pipeline alone: as many batches as the timed steps use.
+        let want = cfg.warmup + cfg.iters;
+        let t = Instant::now();
+        let mut samples = 0usize;
+        let mut epoch = 0u64;
+        let mut batches = 0usize;
+        while batches < want {
+            for b in ld.epoch(epoch) {
+                samples += b?.len();
+                batches += 1;
+                if batches >= want {
+                    break;
+                }
+            }
+            epoch += 1;
+        }
+        pipeline.insert(model.to_string(), samples as f64 / t.elapsed().as_secs_f64());
+        let mut with_data = std::collections::BTreeMap::new();
+        for &precision in &cfg.precisions {
+            tch::manual_seed(cfg.seed as i64);
+            let mut engine = Engine::new(&tc.net, tch::Device::Cpu, precision, tc.adam, 1e-4, tc.loss)?;
+            // Network only, on one fixed batch.
+            let items = ld.epoch(0).next().transpose()?.unwrap_or_default();
+            if items.len() < cfg.batch {
+                return Err(TrainError::Config(format!(
+                    "{}: {} images, fewer than a batch of {}",
+                    dir.display(),
+                    items.len(),
+                    cfg.batch
+                )));
+            }
+            let x = input_tensor(&items, tch::Device::Cpu);
+            let y = target_tensors(&items, tch::Device::Cpu);
+            let mut times = Vec::new();
+            for i in 0..want {
+                let t = Instant::now();
+                engine.step(&x, &y);
+                if i >= cfg.warmup {
+                    times.push(t.elapsed().as_secs_f64());
+                }
+            }
+            let step_s = median(times);
+            // With the loader feeding the steps.
+            let mut done = 0usize;
+            let mut timed_samples = 0usize;
+            let mut epoch = 1u64;
+            let mut started: Option<Instant> = None;
+            while done < want {
+                for b in ld.epoch(epoch) {
+                    let items = b?;
+                    if done == cfg.warmup {
+                        started = Some(Instant::now());
+                    }
+                    let x = input_tensor(&items, tch::Device::Cpu);
+                    let y = target_tensors(&items, tch::Device::Cpu);
+                    engine.step(&x, &y);
+                    if done >= cfg.warmup {
+                        timed_samples += items.len();
+                    }
+                    done += 1;
+                    if done >= want {
+                        break;
+                    }
+                }
+                epoch += 1;
+            }
+            let with = timed_samples as f64 / started.map_or(f64::NAN, |s| s.elapsed().as_secs_f64());
+            with_data.insert(precision.name(), with);
+            entries.push(BenchTrainEntry {
+                model: model.to_string(),
+                precision: precision.name().to_string(),
+                network_samples_per_s: cfg.batch as f64 / step_s,
+                network_step_ms_median: 1e3 * step_s,
+                with_data_samples_per_s: with,
+                vs_anchor: with / ANCHOR_GRCONVNET_PYTORCH_SAMPLES_PER_S,
+            });
+        }
+        if let (Some(a), Some(b)) = (with_data.get("fp32"), with_data.get("bf16")) {
+            speedup.insert(model.to_string(), b / a);
+        }
+    }
+    Ok(BenchTrainReport {
+        size: cfg.size,
+        batch: cfg.batch,
+        threads: tch::get_num_threads(),
+        workers: cfg.workers,
+        iters: cfg.iters,
+        data: dir.display().to_string(),
+        entries,
+        data_pipeline_samples_per_s: pipeline,
+        anchor_grconvnet_pytorch_fp32_samples_per_s: ANCHOR_GRCONVNET_PYTORCH_SAMPLES_PER_S,
+        bf16_speedup: speedup,
+    })
+}

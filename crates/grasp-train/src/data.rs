@@ -1,0 +1,392 @@
+//! From a [`DataConfig`] to loaders of network inputs and label tensors: opening (or generating)
+//! the data set, the train / validation / test split, the per-sample work done in the loader's
+//! worker threads (crop, augmentation, input tensor, label maps) and batching into tensors.
+use crate::config::{DataConfig, DatasetKind, SplitKind, SynthSpec, TrainConfig};
+use crate::error::{Result, TrainError};
+use grasp_core::GraspRect;
+use grasp_dataset::{
+    augmented_crop_with_mask, test_crop_with_mask, write_input, CachedDataset, CachedSample, CropTransform,
+    Dataset, DatasetError, DatasetFormat, Loader, LoaderConfig, Sample,
+};
+use grasp_labels::{encode, encode_regression, GraspMaps, RegressionMaps};
+use grasp_net::{ModelKind, ScaleTargets};
+use ndarray::{Array2, Array3};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use tch::{Device, Kind, Tensor};
+
+/// Two data sets one after the other (the extra synthetic scenes after the primary set). Ids of
+/// the second get a `synthetic/` prefix so they cannot clash with the first's.
+pub struct ConcatDataset {
+    first: Box<dyn Dataset>,
+    second: Box<dyn Dataset>,
+    second_ids: Vec<String>,
+    second_objects: Vec<String>,
+}
+
+impl ConcatDataset {
+    pub fn new(first: Box<dyn Dataset>, second: Box<dyn Dataset>) -> Self {
+        let second_ids = (0..second.len()).map(|i| format!("synthetic/{}", second.sample_id(i))).collect();
+        let second_objects =
+            (0..second.len()).map(|i| format!("synthetic/{}", second.object_id(i))).collect();
+        Self { first, second, second_ids, second_objects }
+    }
+}
+
+impl Dataset for ConcatDataset {
+    fn len(&self) -> usize {
+        self.first.len() + self.second.len()
+    }
+    fn get(&self, index: usize) -> Result<Sample, DatasetError> {
+        let n = self.first.len();
+        if index < n {
+            self.first.get(index)
+        } else {
+            let mut s = self.second.get(index - n)?;
+            s.id = self.second_ids[index - n].clone();
+            Ok(s)
+        }
+    }
+    fn sample_id(&self, index: usize) -> &str {
+        let n = self.first.len();
+        if index < n {
+            self.first.sample_id(index)
+        } else {
+            &self.second_ids[index - n]
+        }
+    }
+    fn object_id(&self, index: usize) -> &str {
+        let n = self.first.len();
+        if index < n {
+            self.first.object_id(index)
+        } else {
+            &self.second_objects[index - n]
+        }
+    }
+    fn object_ids_known(&self) -> bool {
+        self.first.object_ids_known()
+    }
+}
+
+/// The first `max` samples of a data set.
+struct Truncated {
+    inner: Box<dyn Dataset>,
+    len: usize,
+}
+
+impl Dataset for Truncated {
+    fn len(&self) -> usize {
+        self.len
+    }
+    fn get(&self, index: usize) -> Result<Sample, DatasetError> {
+        if index >= self.len {
+            return Err(DatasetError::IndexOutOfRange { index, len: self.len });
+        }
+        self.inner.get(index)
+    }
+    fn sample_id(&self, index: usize) -> &str {
+        self.inner.sample_id(index)
+    }
+    fn object_id(&self, index: usize) -> &str {
+        self.inner.object_id(index)
+    }
+    fn object_ids_known(&self) -> bool {
+        self.inner.object_ids_known()
+    }
+}
+
+/// Generates the synthetic set `spec` under `dir`, or reuses what is there when its `synth.json`
+/// was written with the same configuration (generation is deterministic in the seed).
+pub fn ensure_synthetic(dir: &Path, spec: &SynthSpec) -> Result<PathBuf> {
+    let cfg = spec.synth_config();
+    let marker = dir.join("synth.json");
+    if let Ok(text) = std::fs::read_to_string(&marker) {
+        let same = serde_json::from_str::<serde_json::Value>(&text)
+            .ok()
+            .and_then(|v| v.get("config").cloned())
+            .and_then(|c| serde_json::from_value::<grasp_dataset::synth::SynthConfig>(c).ok())
+            .is_some_and(|c| c == cfg);
+        if same {
+            return Ok(dir.to_path_buf());
+        }
+        return Err(TrainError::Config(format!(
+            "{} holds a synthetic set made with another configuration; remove it or choose another --out",
+            dir.display()
+        )));
+    }
+    grasp_dataset::synth::generate(dir, &cfg)?;
+    Ok(dir.to_path_buf())
+}
+
+/// Opens the configured data set; synthetic sets are generated first (under `default_synth_dir`
+/// unless a path is given).
+pub fn open_primary(data: &DataConfig, default_synth_dir: &Path) -> Result<Box<dyn Dataset>> {
+    let ds: Box<dyn Dataset> = match data.dataset {
+        DatasetKind::Synthetic => {
+            let dir = data.path.clone().unwrap_or_else(|| default_synth_dir.to_path_buf());
+            ensure_synthetic(&dir, &data.synth)?;
+            grasp_dataset::open(DatasetFormat::Cornell, &dir)?
+        }
+        DatasetKind::Cornell | DatasetKind::Jacquard => {
+            let path = data
+                .path
+                .as_ref()
+                .ok_or_else(|| TrainError::Config(format!("--dataset {} needs --path DIR", data.dataset)))?;
+            let format = if data.dataset == DatasetKind::Cornell {
+                DatasetFormat::Cornell
+            } else {
+                DatasetFormat::Jacquard
+            };
+            grasp_dataset::open(format, path)?
+        }
+    };
+    Ok(match data.max_images {
+        Some(m) if m < ds.len() => Box::new(Truncated { inner: ds, len: m }),
+        _ => ds,
+    })
+}
+
+/// Indices into the combined data set (primary first, then the extra synthetic scenes).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Split {
+    pub train: Vec<usize>,
+    pub val: Vec<usize>,
+    pub test: Vec<usize>,
+}
+
+/// The held-apart test part of `ds` for `kind` (`train_fraction` of the images or objects train).
+pub fn test_split(
+    ds: &dyn Dataset,
+    kind: SplitKind,
+    train_fraction: f64,
+    seed: u64,
+) -> (Vec<usize>, Vec<usize>) {
+    match kind {
+        SplitKind::Image => grasp_dataset::split::image_wise(ds.len(), train_fraction, seed),
+        SplitKind::Object => grasp_dataset::split::object_wise(ds, train_fraction, seed),
+    }
+}
+
+/// Train / validation / test of the primary set; validation is drawn image-wise from the
+/// training part. With `train_fraction` 1 there is no test part, and validation doubles as it.
+pub fn make_split(primary: &dyn Dataset, data: &DataConfig) -> Split {
+    let (train_all, test) = test_split(primary, data.split, data.train_fraction, data.split_seed);
+    let mut shuffled = train_all.clone();
+    shuffled.shuffle(&mut ChaCha8Rng::seed_from_u64(data.split_seed ^ 0x5A11_DA7E));
+    let n_val = if data.val_fraction > 0.0 && train_all.len() > 1 {
+        ((train_all.len() as f64 * data.val_fraction).round() as usize).clamp(1, train_all.len() - 1)
+    } else {
+        0
+    };
+    let mut val: Vec<usize> = shuffled[..n_val].to_vec();
+    let mut train: Vec<usize> = shuffled[n_val..].to_vec();
+    val.sort_unstable();
+    train.sort_unstable();
+    Split { train, val, test }
+}
+
+/// The data of a run: one cached data set holding the primary images and the extra synthetic
+/// ones, and the split.
+pub struct RunData {
+    pub dataset: Arc<CachedDataset>,
+    pub split: Split,
+    pub primary_len: usize,
+}
+
+impl std::fmt::Debug for RunData {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RunData").field("split", &self.split).field("primary_len", &self.primary_len).finish()
+    }
+}
+
+pub fn prepare(cfg: &TrainConfig, run_root: &Path) -> Result<RunData> {
+    let primary = open_primary(&cfg.data, &run_root.join("data"))?;
+    let primary_len = primary.len();
+    if primary_len == 0 {
+        return Err(TrainError::Config("the data set has no images".into()));
+    }
+    let mut split = make_split(primary.as_ref(), &cfg.data);
+    let combined: Box<dyn Dataset> = if cfg.data.extra_synthetic > 0 {
+        let spec = SynthSpec {
+            count: cfg.data.extra_synthetic,
+            seed: cfg.data.synth.seed.wrapping_add(1_000_003),
+            image_width_px: cfg.data.synth.image_width_px,
+        };
+        let dir = run_root.join("data-extra").join(spec.cache_key());
+        ensure_synthetic(&dir, &spec)?;
+        let extra = grasp_dataset::open(DatasetFormat::Cornell, &dir)?;
+        split.train.extend(primary_len..primary_len + extra.len());
+        Box::new(ConcatDataset::new(primary, extra))
+    } else {
+        primary
+    };
+    if split.train.is_empty() {
+        return Err(TrainError::Config("the split leaves no training images".into()));
+    }
+    Ok(RunData { dataset: Arc::new(CachedDataset::new(combined)), split, primary_len })
+}
+
+/// Label maps of one sample, in the representation the network's heads need.
+#[derive(Clone, Debug)]
+pub enum Targets {
+    Classes(GraspMaps),
+    Regression(Vec<RegressionMaps>),
+    /// Not rendered (evaluation without a loss).
+    None,
+}
+
+/// What a loader worker makes of one sample.
+#[derive(Clone, Debug)]
+pub struct Item {
+    /// `C x S x S`.
+    pub input: Array3<f32>,
+    pub targets: Targets,
+    pub id: String,
+    pub transform: CropTransform,
+    /// Ground truth in original pixels and the object mask, for evaluation items only.
+    pub gts: Vec<GraspRect>,
+    pub mask: Option<Array2<bool>>,
+}
+
+/// Per-sample work, shared by training, validation and benchmarks.
+#[derive(Clone, Debug)]
+pub struct ItemMaker {
+    pub cfg: TrainConfig,
+    /// Random augmentation (training) or the test crop (evaluation).
+    pub augment: bool,
+    /// Carry ground truth and mask for evaluation.
+    pub for_eval: bool,
+    /// Render the label maps (for a loss).
+    pub with_targets: bool,
+}
+
+impl ItemMaker {
+    pub fn make(&self, c: &CachedSample, rng: &mut ChaCha8Rng) -> Item {
+        let crop = self.cfg.crop_config();
+        let cropped = if self.augment {
+            augmented_crop_with_mask(&c.sample, &c.mask, &crop, &self.cfg.augment, rng)
+        } else {
+            test_crop_with_mask(&c.sample, &c.mask, &crop)
+        };
+        let mut input = Array3::<f32>::zeros((self.cfg.input.channels(), crop.size, crop.size));
+        write_input(&cropped, self.cfg.input, input.view_mut());
+        let enc = self.cfg.encode_config();
+        let targets = match (self.with_targets, self.cfg.net.model) {
+            (false, _) => Targets::None,
+            (true, ModelKind::Paper) => Targets::Classes(encode(&cropped.positives, &enc)),
+            (true, ModelKind::GrConvNet) => Targets::Regression(encode_regression(&cropped.positives, &enc)),
+        };
+        let (gts, mask) = if self.for_eval {
+            (c.sample.positives.clone(), Some(c.mask.clone()))
+        } else {
+            (Vec::new(), None)
+        };
+        Item { input, targets, id: c.sample.id.clone(), transform: cropped.transform, gts, mask }
+    }
+}
+
+pub fn loader(
+    dataset: &Arc<CachedDataset>,
+    indices: Vec<usize>,
+    maker: ItemMaker,
+    batch: usize,
+    seed: u64,
+) -> Loader<Item> {
+    let augment = maker.augment;
+    let cfg = &maker.cfg;
+    let lc = LoaderConfig {
+        batch_size: batch,
+        workers: cfg.workers,
+        prefetch_batches: 4,
+        shuffle: augment,
+        drop_last: false,
+        seed,
+    };
+    Loader::new(Arc::clone(dataset), indices, lc, move |c, rng| maker.make(c, rng))
+}
+
+fn stack2(maps: &[&Array2<f32>]) -> Tensor {
+    let (h, w) = maps[0].dim();
+    let mut flat = Vec::with_capacity(maps.len() * h * w);
+    for m in maps {
+        flat.extend(m.iter().copied());
+    }
+    Tensor::from_slice(&flat).view([maps.len() as i64, 1, h as i64, w as i64])
+}
+
+fn stack3(maps: &[&Array3<f32>]) -> Tensor {
+    let (k, h, w) = maps[0].dim();
+    let mut flat = Vec::with_capacity(maps.len() * k * h * w);
+    for m in maps {
+        flat.extend(m.iter().copied());
+    }
+    Tensor::from_slice(&flat).view([maps.len() as i64, k as i64, h as i64, w as i64])
+}
+
+/// `[B, C, S, S]` inputs on `device`.
+pub fn input_tensor(items: &[Item], device: Device) -> Tensor {
+    let (c, h, w) = items[0].input.dim();
+    let mut flat = Vec::with_capacity(items.len() * c * h * w);
+    for it in items {
+        flat.extend(it.input.iter().copied());
+    }
+    Tensor::from_slice(&flat).view([items.len() as i64, c as i64, h as i64, w as i64]).to_device(device)
+}
+
+/// Label tensors per scale (0 = S) on `device` (none for items made without targets).
+pub fn target_tensors(items: &[Item], device: Device) -> Vec<ScaleTargets> {
+    let scales = match &items[0].targets {
+        Targets::Classes(m) => m.scales.len(),
+        Targets::Regression(r) => r.len(),
+        Targets::None => 0,
+    };
+    (0..scales)
+        .map(|s| match &items[0].targets {
+            Targets::Classes(_) => {
+                let maps: Vec<&grasp_labels::ScaleMaps> = items
+                    .iter()
+                    .map(|it| match &it.targets {
+                        Targets::Classes(m) => &m.scales[s],
+                        _ => unreachable!("one kind of targets per loader"),
+                    })
+                    .collect();
+                ScaleTargets {
+                    quality: stack2(&maps.iter().map(|m| &m.quality).collect::<Vec<_>>()).to_device(device),
+                    angle: Some(stack3(&maps.iter().map(|m| &m.angle).collect::<Vec<_>>()).to_device(device)),
+                    cos2: None,
+                    sin2: None,
+                    width: stack2(&maps.iter().map(|m| &m.width).collect::<Vec<_>>()).to_device(device),
+                }
+            }
+            _ => {
+                let maps: Vec<&RegressionMaps> = items
+                    .iter()
+                    .map(|it| match &it.targets {
+                        Targets::Regression(r) => &r[s],
+                        _ => unreachable!("one kind of targets per loader"),
+                    })
+                    .collect();
+                let st = |f: fn(&RegressionMaps) -> &Array2<f32>| {
+                    stack2(&maps.iter().map(|m| f(m)).collect::<Vec<_>>()).to_device(device)
+                };
+                ScaleTargets {
+                    quality: st(|m| &m.quality),
+                    angle: None,
+                    cos2: Some(st(|m| &m.cos2)),
+                    sin2: Some(st(|m| &m.sin2)),
+                    width: st(|m| &m.width),
+                }
+            }
+        })
+        .collect()
+}
+
+/// A tensor as a flat `Vec<f32>` (any device, any float kind).
+pub fn to_vec_f32(t: &Tensor) -> Vec<f32> {
+    let t = t.detach().to_device(Device::Cpu).to_kind(Kind::Float).contiguous().view([-1]);
+    Vec::<f32>::try_from(&t).unwrap_or_default()
+}

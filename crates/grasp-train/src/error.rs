@@ -1,0 +1,77 @@
+//! Errors of the training crate. Each names the file (and where known the key or line).
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    #[error("{}: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{}: {message}", path.display())]
+    Json { path: PathBuf, message: String },
+    #[error(transparent)]
+    Dataset(#[from] grasp_dataset::DatasetError),
+    #[error(transparent)]
+    Net(#[from] grasp_net::NetError),
+    #[error("libtorch: {0}")]
+    Torch(#[from] tch::TchError),
+    #[error(transparent)]
+    Metrics(#[from] grasp_metrics::MetricsError),
+    #[error(transparent)]
+    Pose(#[from] robot_pose::PoseError),
+    #[error("invalid configuration: {0}")]
+    Config(String),
+    /// The weights file does not hold the variables the configured network has.
+    #[error("{}: the checkpoint does not fit the network{}", path.display(), describe_mismatch(missing, unexpected, shapes))]
+    KeyMismatch { path: PathBuf, missing: Vec<String>, unexpected: Vec<String>, shapes: Vec<String> },
+    /// A checkpoint that cannot be read as one (truncated, wrong format, files that disagree).
+    #[error("{}: {message}", path.display())]
+    Checkpoint { path: PathBuf, message: String },
+    #[error(
+        "training stopped: the loss became {value} at epoch {epoch}, batch {batch}; {}",
+        match kept { Some(p) => format!("the last good checkpoint is kept at {}", p.display()),
+                     None => "no checkpoint had been written yet".to_string() }
+    )]
+    NonFiniteLoss { epoch: usize, batch: usize, value: f64, kept: Option<PathBuf> },
+    /// libtorch refused an operation inside a training step (e.g. a diverged network).
+    #[error(
+        "training stopped: libtorch failed at epoch {epoch}, batch {batch}: {message}; {}",
+        match kept { Some(p) => format!("the last good checkpoint is kept at {}", p.display()),
+                     None => "no checkpoint had been written yet".to_string() }
+    )]
+    StepFailed { epoch: usize, batch: usize, message: String, kept: Option<PathBuf> },
+    #[error("{}: cannot write the plot: {message}", path.display())]
+    Plot { path: PathBuf, message: String },
+    #[error("{}: cannot write the image: {message}", path.display())]
+    Image { path: PathBuf, message: String },
+}
+
+impl TrainError {
+    pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Self::Io { path: path.into(), source }
+    }
+
+    pub(crate) fn checkpoint(path: impl Into<PathBuf>, message: impl ToString) -> Self {
+        Self::Checkpoint { path: path.into(), message: message.to_string() }
+    }
+}
+
+fn list(what: &str, names: &[String]) -> String {
+    const SHOWN: usize = 12;
+    if names.is_empty() {
+        return String::new();
+    }
+    let mut s = format!(
+        "; {} {what} key(s): {}",
+        names.len(),
+        names.iter().take(SHOWN).cloned().collect::<Vec<_>>().join(", ")
+    );
+    if names.len() > SHOWN {
+        s.push_str(&format!(", ... ({} more)", names.len() - SHOWN));
+    }
+    s
+}
+
+fn describe_mismatch(missing: &[String], unexpected: &[String], shapes: &[String]) -> String {
+    format!("{}{}{}", list("missing", missing), list("unexpected", unexpected), list("wrong-shape", shapes))
+}
+
+pub type Result<T, E = TrainError> = std::result::Result<T, E>;

@@ -1,0 +1,178 @@
+//! Evaluation of a trained network on a data set with the rectangle metric of `grasp-metrics`
+//! (every threshold of both sweeps in one pass), and the timing per image.
+use crate::checkpoint::{code_version, Checkpoint};
+use crate::config::{DatasetKind, SplitKind, SynthSpec};
+use crate::data::{loader, test_split, ItemMaker};
+use crate::error::{Result, TrainError};
+use crate::predictor::Predictor;
+use grasp_dataset::{CachedDataset, Dataset, DatasetFormat};
+use grasp_metrics::{EvalSummary, Evaluator, ImageRecord, SweepConfig};
+use grasp_net::Precision;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+use tch::Device;
+
+/// What `grasp eval --json` prints: the metric summary's keys at the top level (`images`,
+/// `success_rate`, `jaccard_sweep`, `angle_sweep`, `center_on_object_rate`, ...) and the context.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EvalReport {
+    #[serde(flatten)]
+    pub summary: EvalSummary,
+    /// Network forward pass and decoding, per image (data loading excluded), at `batch`.
+    pub ms_per_image: f64,
+    pub batch: usize,
+    pub model: String,
+    pub precision: String,
+    pub device: String,
+    pub threads: i32,
+    pub dataset: String,
+    pub data_path: Option<String>,
+    /// `all`, or the held-apart part of an `image` / `object` split.
+    pub split: String,
+    pub checkpoint: Option<String>,
+    pub code_version: String,
+}
+
+#[derive(Clone, Debug)]
+pub struct EvalOptions {
+    pub sweep: SweepConfig,
+    /// Images per forward pass (1 gives the latency a robot sees).
+    pub batch: usize,
+    pub workers: usize,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        Self { sweep: SweepConfig::default(), batch: 1, workers: 0 }
+    }
+}
+
+/// The report and every image's record.
+#[derive(Clone, Debug)]
+pub struct EvalOutcome {
+    pub report: EvalReport,
+    pub records: Vec<ImageRecord>,
+}
+
+/// Evaluates `predictor` on the images `indices` of `dataset`. `maker_cfg` supplies the crop
+/// and input settings (a checkpoint's training configuration).
+pub fn evaluate(
+    predictor: &Predictor,
+    maker_cfg: &crate::TrainConfig,
+    dataset: &Arc<CachedDataset>,
+    indices: Vec<usize>,
+    opts: &EvalOptions,
+) -> Result<EvalOutcome> {
+    let mut cfg = maker_cfg.clone();
+    cfg.workers = opts.workers;
+    cfg.size = predictor.crop.size;
+    cfg.window_px = predictor.crop.window_px;
+    cfg.test_crop = predictor.crop.mode;
+    let maker = ItemMaker { cfg, augment: false, for_eval: true, with_targets: false };
+    let ld = loader(dataset, indices, maker, opts.batch.max(1), 0);
+    let mut evaluator = Evaluator::try_new(opts.sweep.clone())?;
+    let mut busy_s = 0.0;
+    let mut images = 0usize;
+    for batch in ld.epoch(0) {
+        let items = batch?;
+        let t = Instant::now();
+        let preds = predictor.predict_items(&items)?;
+        busy_s += t.elapsed().as_secs_f64();
+        images += items.len();
+        for (item, p) in items.iter().zip(&preds) {
+            evaluator.add_image(&item.id, p, &item.gts, item.mask.as_ref().map(|m| m.view()));
+        }
+    }
+    let report = EvalReport {
+        summary: evaluator.summary(),
+        ms_per_image: if images == 0 { 0.0 } else { 1e3 * busy_s / images as f64 },
+        batch: opts.batch.max(1),
+        model: predictor.net.model.to_string(),
+        precision: predictor.precision.name().to_string(),
+        device: format!("{:?}", predictor.device),
+        threads: tch::get_num_threads(),
+        dataset: String::new(),
+        data_path: None,
+        split: "all".into(),
+        checkpoint: None,
+        code_version: code_version(),
+    };
+    Ok(EvalOutcome { report, records: evaluator.records().to_vec() })
+}
+
+/// `grasp eval` as a function.
+#[derive(Clone, Debug)]
+pub struct EvalRequest {
+    pub checkpoint: PathBuf,
+    pub dataset: DatasetKind,
+    /// Data set folder; for `synthetic` without a path, the set the checkpoint was trained on.
+    pub path: Option<PathBuf>,
+    /// `None`: every image. `Some(kind)`: the held-apart part of that split, with the fraction
+    /// and seed the checkpoint was trained with.
+    pub split: Option<SplitKind>,
+    pub top_n: usize,
+    pub precision: Precision,
+    pub device: Device,
+    pub options: EvalOptions,
+}
+
+/// Opens the checkpoint and the data set and evaluates; fills in the context fields.
+pub fn evaluate_checkpoint(req: &EvalRequest) -> Result<(EvalOutcome, Checkpoint)> {
+    let ckpt = Checkpoint::open(&req.checkpoint)?;
+    let mut predictor = Predictor::from_checkpoint(&ckpt, req.device, req.precision)?;
+    predictor.set_top_n(req.top_n);
+    let path = match (&req.path, req.dataset) {
+        (Some(p), _) => p.clone(),
+        (None, DatasetKind::Synthetic) => synthetic_dir_of(&ckpt)?,
+        (None, d) => return Err(TrainError::Config(format!("--dataset {d} needs --path DIR"))),
+    };
+    let format = match req.dataset {
+        DatasetKind::Jacquard => DatasetFormat::Jacquard,
+        _ => DatasetFormat::Cornell,
+    };
+    let ds = grasp_dataset::open(format, &path)?;
+    let cfg = &ckpt.meta.config;
+    let indices = match req.split {
+        None => (0..ds.len()).collect(),
+        Some(kind) => test_split(ds.as_ref(), kind, cfg.data.train_fraction, cfg.data.split_seed).1,
+    };
+    if indices.is_empty() {
+        return Err(TrainError::Config(format!("{}: no images to evaluate", path.display())));
+    }
+    let dataset = Arc::new(CachedDataset::new(ds));
+    let mut opts = req.options.clone();
+    opts.sweep.top_n = req.top_n.max(1);
+    let mut out = evaluate(&predictor, cfg, &dataset, indices, &opts)?;
+    out.report.dataset = req.dataset.to_string();
+    out.report.data_path = Some(path.display().to_string());
+    out.report.split = req.split.map_or("all".into(), |s| format!("{s}-wise held-apart part"));
+    out.report.checkpoint = Some(ckpt.sidecar.display().to_string());
+    Ok((out, ckpt))
+}
+
+/// Where the synthetic set of a checkpoint's run is (its `--path` or `<run>/data`).
+fn synthetic_dir_of(ckpt: &Checkpoint) -> Result<PathBuf> {
+    let cfg = &ckpt.meta.config;
+    if let Some(p) = &cfg.data.path {
+        return Ok(p.clone());
+    }
+    let run =
+        crate::layout::RunLayout::of_checkpoint(&ckpt.sidecar).map_or_else(|| cfg.out.clone(), |l| l.root);
+    let dir = run.join("data");
+    if dir.is_dir() {
+        Ok(dir)
+    } else {
+        Err(TrainError::Config(format!(
+            "--dataset synthetic: the checkpoint's synthetic set {} is gone; give --path DIR (e.g. from `grasp synth`)",
+            dir.display()
+        )))
+    }
+}
+
+/// A fresh synthetic set for evaluation (never seen in training when the seed differs).
+pub fn synthetic_eval_set(dir: &Path, spec: &SynthSpec) -> Result<Box<dyn Dataset>> {
+    crate::data::ensure_synthetic(dir, spec)?;
+    Ok(grasp_dataset::open(DatasetFormat::Cornell, dir)?)
+}

@@ -1,0 +1,64 @@
+//! Atomic file writes (a temporary file in the same folder, then a rename) and file hashes.
+use crate::error::{Result, TrainError};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// The temporary path beside `path` that an atomic write goes through.
+pub fn temp_beside(path: &Path) -> PathBuf {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    dir.join(format!(".{name}.tmp{}", std::process::id()))
+}
+
+/// Lets `write` produce the file at a temporary path (it may be any writer, e.g. libtorch), then
+/// renames it over `path`.
+pub fn write_via_temp(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| TrainError::io(dir, e))?;
+    }
+    let tmp = temp_beside(path);
+    let result = write(&tmp).and_then(|()| {
+        if let Ok(f) = std::fs::File::open(&tmp) {
+            let _ = f.sync_all();
+        }
+        std::fs::rename(&tmp, path).map_err(|e| TrainError::io(path, e))
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_via_temp(path, |tmp| {
+        let mut f = std::fs::File::create(tmp).map_err(|e| TrainError::io(tmp, e))?;
+        f.write_all(bytes).map_err(|e| TrainError::io(tmp, e))?;
+        f.sync_all().map_err(|e| TrainError::io(tmp, e))
+    })
+}
+
+pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
+    let mut text = serde_json::to_string_pretty(value)
+        .map_err(|e| TrainError::Json { path: path.to_path_buf(), message: e.to_string() })?;
+    text.push('\n');
+    write_bytes(path, text.as_bytes())
+}
+
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|e| TrainError::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| TrainError::Json {
+        path: path.to_path_buf(),
+        message: format!("line {}, column {}: not a valid {what}: {e}", e.line(), e.column()),
+    })
+}
+
+/// FNV-1a 64 of a file's bytes, as 16 hex digits: ties a checkpoint's sidecar to its weights.
+pub fn file_hash(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).map_err(|e| TrainError::io(path, e))?;
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    Ok(format!("{h:016x}"))
+}

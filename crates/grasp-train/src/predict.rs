@@ -1,0 +1,234 @@
+//! `grasp predict`: grasps of one RGB-D image in original pixels, optionally with the gripper
+//! pose of each in the robot's frame (robot-pose), and the overlay image (fig. 12 style).
+use crate::checkpoint::Checkpoint;
+use crate::error::{Result, TrainError};
+use crate::predictor::{Predictor, SamplePrediction};
+use grasp_core::{GraspRect, Point};
+use grasp_dataset::{io, Sample};
+use grasp_net::Precision;
+use ndarray::Array3;
+use robot_pose::{CameraIntrinsics, DepthImage, DepthKind, GripperPose, ImageGrasp, PoseConfig};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use tch::Device;
+
+/// Camera calibration for robot-frame poses.
+#[derive(Clone, Debug)]
+pub struct Calibration {
+    pub camera_info: PathBuf,
+    pub robot_from_camera: PathBuf,
+    pub pose: PoseConfig,
+}
+
+#[derive(Clone, Debug)]
+pub struct PredictRequest {
+    pub checkpoint: PathBuf,
+    pub rgb: PathBuf,
+    pub depth: PathBuf,
+    pub top_n: usize,
+    pub precision: Precision,
+    pub device: Device,
+    pub overlay: Option<PathBuf>,
+    pub calibration: Option<Calibration>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PredictedGrasp {
+    /// 1 = best.
+    pub rank: usize,
+    /// Centre in original image pixels (x = column, y = row).
+    pub x: f64,
+    pub y: f64,
+    /// Opening direction `(cos theta, -sin theta)`, radians in [-pi/2, pi/2), and in degrees.
+    pub theta_rad: f64,
+    pub theta_deg: f64,
+    /// Opening width along the opening axis, pixels.
+    pub length_px: f64,
+    /// Jaw size across it, pixels.
+    pub jaw_px: f64,
+    pub quality: f64,
+    /// Corners in Cornell order (corner0 -> corner1 along the opening axis), pixels.
+    pub corners: [[f64; 2]; 4],
+    /// Robot-frame gripper pose when calibration was given and the depth allows it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pose: Option<GripperPose>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pose_error: Option<String>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct PredictOutput {
+    pub rgb: String,
+    pub depth: String,
+    pub checkpoint: String,
+    pub image_cols: usize,
+    pub image_rows: usize,
+    pub crop_size_px: usize,
+    pub crop_window_px: f64,
+    pub ms: f64,
+    pub grasps: Vec<PredictedGrasp>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub overlay: Option<String>,
+}
+
+/// Reads an RGB image and its depth TIFF (metres; holes inpainted) into a sample without labels.
+pub fn read_rgbd(rgb: &Path, depth: &Path) -> Result<Sample> {
+    let rgb_a = io::read_rgb(rgb)?;
+    let mut d = io::read_depth_tiff(depth)?;
+    let (r, c, _) = rgb_a.dim();
+    if d.dim() != (r, c) {
+        return Err(TrainError::Config(format!(
+            "{} is {}x{} (rows x cols) but {} is {r}x{c}: the depth must be aligned to the colour image",
+            depth.display(),
+            d.nrows(),
+            d.ncols(),
+            rgb.display()
+        )));
+    }
+    grasp_dataset::inpaint::inpaint_depth(&mut d);
+    let id = rgb.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    Ok(Sample {
+        id: id.clone(),
+        object_id: id,
+        rgb: rgb_a,
+        depth: d,
+        mask: None,
+        positives: vec![],
+        negatives: vec![],
+    })
+}
+
+fn describe(rank: usize, r: &GraspRect, quality: f64) -> PredictedGrasp {
+    let c = r.corners();
+    PredictedGrasp {
+        rank,
+        x: r.x,
+        y: r.y,
+        theta_rad: r.theta,
+        theta_deg: r.theta.to_degrees(),
+        length_px: r.length,
+        jaw_px: r.jaw,
+        quality,
+        corners: [[c[0].x, c[0].y], [c[1].x, c[1].y], [c[2].x, c[2].y], [c[3].x, c[3].y]],
+        pose: None,
+        pose_error: None,
+    }
+}
+
+pub fn predict_files(req: &PredictRequest) -> Result<PredictOutput> {
+    let ckpt = Checkpoint::open(&req.checkpoint)?;
+    let mut predictor = Predictor::from_checkpoint(&ckpt, req.device, req.precision)?;
+    predictor.set_top_n(req.top_n);
+    let sample = read_rgbd(&req.rgb, &req.depth)?;
+    let t = Instant::now();
+    let pred = predictor.predict_sample(&sample)?;
+    let ms = 1e3 * t.elapsed().as_secs_f64();
+    let mut grasps: Vec<PredictedGrasp> =
+        pred.grasps.iter().enumerate().map(|(i, g)| describe(i + 1, &g.rect, g.quality)).collect();
+    if let Some(cal) = &req.calibration {
+        let camera = CameraIntrinsics::from_camera_info_yaml(&cal.camera_info)?;
+        let robot_from_camera = robot_pose::load_robot_from_camera(&cal.robot_from_camera)?;
+        let depth = DepthImage::load(&req.depth, None)?;
+        let image_grasps: Vec<ImageGrasp> =
+            pred.grasps.iter().map(|g| ImageGrasp::from_rect(&g.rect)).collect();
+        let poses = robot_pose::try_poses_for_grasps(
+            &image_grasps,
+            Some(&depth),
+            &camera,
+            &robot_from_camera,
+            &cal.pose,
+        )?;
+        for (g, p) in grasps.iter_mut().zip(poses) {
+            match p {
+                Ok(pose) => g.pose = Some(pose),
+                Err(e) => g.pose_error = Some(e.to_string()),
+            }
+        }
+    }
+    if let Some(path) = &req.overlay {
+        write_overlay(path, &sample.rgb, &pred)?;
+    }
+    Ok(PredictOutput {
+        rgb: req.rgb.display().to_string(),
+        depth: req.depth.display().to_string(),
+        checkpoint: ckpt.sidecar.display().to_string(),
+        image_cols: sample.cols(),
+        image_rows: sample.rows(),
+        crop_size_px: predictor.crop.size,
+        crop_window_px: predictor.crop.window(),
+        ms,
+        grasps,
+        overlay: req.overlay.as_ref().map(|p| p.display().to_string()),
+    })
+}
+
+/// What `--depth-kind` means for a depth TIFF.
+pub fn pose_config(depth_kind: DepthKind) -> PoseConfig {
+    PoseConfig { depth_kind, ..PoseConfig::default() }
+}
+
+/// A blue-cyan-yellow-red ramp for `v` in [0, 1].
+fn heat(v: f32) -> [u8; 3] {
+    let v = v.clamp(0.0, 1.0);
+    let stops = [[0.0f32, 0.0, 0.5], [0.0, 0.6, 1.0], [1.0, 0.9, 0.0], [0.9, 0.0, 0.0]];
+    let p = v * 3.0;
+    let i = (p.floor() as usize).min(2);
+    let t = p - i as f32;
+    let c: Vec<u8> =
+        (0..3).map(|k| ((stops[i][k] * (1.0 - t) + stops[i + 1][k] * t) * 255.0) as u8).collect();
+    [c[0], c[1], c[2]]
+}
+
+/// Two panels side by side: the image with the grasps (best drawn last, on top; the crop window
+/// in grey), and the quality map blended over a darkened image inside the crop window.
+pub fn overlay_image(rgb: &Array3<u8>, pred: &SamplePrediction) -> Array3<u8> {
+    let (rows, cols, _) = rgb.dim();
+    let mut out = Array3::<u8>::zeros((rows, 2 * cols, 3));
+    let mut left = rgb.clone();
+    let s = pred.transform.size as f64;
+    let frame = [
+        Point::new(-0.5, -0.5),
+        Point::new(s - 0.5, -0.5),
+        Point::new(s - 0.5, s - 0.5),
+        Point::new(-0.5, s - 0.5),
+    ]
+    .map(|p| pred.transform.to_original(p));
+    for i in 0..4 {
+        grasp_dataset::draw::draw_line(&mut left, frame[i], frame[(i + 1) % 4], [160, 160, 160], 1);
+    }
+    for g in pred.grasps.iter().rev() {
+        grasp_dataset::draw::draw_grasp(&mut left, &g.rect);
+    }
+    let (qh, qw) = pred.quality.dim();
+    for r in 0..rows {
+        for c in 0..cols {
+            for k in 0..3 {
+                out[(r, c, k)] = left[(r, c, k)];
+            }
+            let grey = (rgb.slice(ndarray::s![r, c, ..]).iter().map(|&v| u32::from(v)).sum::<u32>() / 3)
+                as f32
+                * 0.45;
+            let p = pred.transform.to_crop(Point::new(c as f64, r as f64));
+            let (qx, qy) = (p.x.round(), p.y.round());
+            let px = if qx >= 0.0 && qy >= 0.0 && (qx as usize) < qw && (qy as usize) < qh {
+                let h = heat(pred.quality[(qy as usize, qx as usize)]);
+                [0, 1, 2].map(|k| (0.35 * grey + 0.65 * f32::from(h[k])) as u8)
+            } else {
+                [grey as u8; 3]
+            };
+            for k in 0..3 {
+                out[(r, cols + c, k)] = px[k];
+            }
+        }
+    }
+    out
+}
+
+pub fn write_overlay(path: &Path, rgb: &Array3<u8>, pred: &SamplePrediction) -> Result<()> {
+    let img = overlay_image(rgb, pred);
+    let (rows, cols, _) = img.dim();
+    let (raw, _) = img.into_raw_vec_and_offset();
+    crate::plots::write_png(path, (cols as u32, rows as u32), raw)
+        .map_err(|e| TrainError::Image { path: path.to_path_buf(), message: e.to_string() })
+}

@@ -1,0 +1,491 @@
+//! The training loop: epochs of augmented batches, validation loss and success after each epoch,
+//! ReduceLROnPlateau, `best` and `last` checkpoints, the JSONL log, resume, and at the end the
+//! evaluation of `best` on the held-apart test images with report and plots.
+use crate::checkpoint::{self, code_version, Checkpoint, CheckpointMeta, FORMAT_VERSION};
+use crate::config::TrainConfig;
+use crate::data::{input_tensor, loader, prepare, target_tensors, ItemMaker, RunData};
+use crate::engine::{Engine, StepLoss};
+use crate::error::{Result, TrainError};
+use crate::eval::{evaluate, EvalOptions, EvalReport};
+use crate::layout::RunLayout;
+use crate::log::{self, EpochRecord};
+use crate::predictor::{OutputMaps, Predictor};
+use crate::schedule::Plateau;
+use grasp_metrics::{Evaluator, SweepConfig};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Hooks for progress display; every method has a no-op default.
+pub trait TrainObserver {
+    fn on_start(&mut self, _info: &RunInfo) {}
+    fn on_batch(&mut self, _p: &BatchProgress) {}
+    fn on_epoch(&mut self, _rec: &EpochRecord) {}
+    fn on_message(&mut self, _msg: &str) {}
+}
+
+/// An observer that shows nothing.
+#[derive(Debug, Default)]
+pub struct Silent;
+impl TrainObserver for Silent {}
+
+#[derive(Clone, Debug)]
+pub struct RunInfo {
+    pub run_dir: PathBuf,
+    /// First epoch to run (0-based; > 0 when resuming).
+    pub start_epoch: usize,
+    pub epochs: usize,
+    pub batches_per_epoch: usize,
+    pub train_images: usize,
+    pub val_images: usize,
+    pub test_images: usize,
+}
+
+#[derive(Clone, Debug)]
+pub struct BatchProgress {
+    /// 1-based.
+    pub epoch: usize,
+    pub epochs: usize,
+    /// 1-based within the epoch.
+    pub batch: usize,
+    pub batches: usize,
+    pub loss: f64,
+    /// Mean loss of the epoch so far.
+    pub epoch_loss: f64,
+    pub samples_per_s: f64,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct TrainOptions {
+    /// Continue from `DIR/checkpoints/last` (weights, Adam moments, schedule, log).
+    pub resume: bool,
+}
+
+/// What a run produced.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TrainOutcome {
+    pub run_dir: PathBuf,
+    /// Sidecars of the two checkpoints (the weights are beside them, `.safetensors`).
+    pub best_checkpoint: PathBuf,
+    pub last_checkpoint: PathBuf,
+    pub epochs_completed: usize,
+    pub resumed_from_epoch: Option<usize>,
+    pub best_epoch: Option<usize>,
+    pub best_val_loss: Option<f64>,
+    /// The evaluation of `best` on the test part (validation part when there is none).
+    pub test: Option<EvalReport>,
+    pub report: Option<PathBuf>,
+    pub plots: Vec<PathBuf>,
+    pub wall_s: f64,
+}
+
+/// Trains with `cfg` into `cfg.out` (a fresh run) without progress output.
+pub fn train(cfg: &TrainConfig) -> Result<TrainOutcome> {
+    train_with(cfg, &TrainOptions::default(), &mut Silent)
+}
+
+/// Fields of two configurations whose JSON differs (dotted paths), ignoring those a resumed run
+/// may change.
+fn config_differences(a: &TrainConfig, b: &TrainConfig) -> Vec<String> {
+    let norm = |c: &TrainConfig| {
+        let mut c = c.clone();
+        c.epochs = 0;
+        c.threads = None;
+        c.workers = 0;
+        c.final_eval = false;
+        c.out = PathBuf::new();
+        serde_json::to_value(c).unwrap_or_default()
+    };
+    let mut out = Vec::new();
+    diff_values("", &norm(a), &norm(b), &mut out);
+    out
+}
+
+fn diff_values(prefix: &str, a: &serde_json::Value, b: &serde_json::Value, out: &mut Vec<String>) {
+    match (a, b) {
+        (serde_json::Value::Object(x), serde_json::Value::Object(y)) => {
+            let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            for k in keys {
+                let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                match (x.get(k), y.get(k)) {
+                    (Some(u), Some(v)) => diff_values(&p, u, v, out),
+                    _ => out.push(p),
+                }
+            }
+        }
+        _ if a != b => out.push(prefix.to_string()),
+        _ => {}
+    }
+}
+
+struct State {
+    schedule: Plateau,
+    best_val_loss: Option<f64>,
+    best_epoch: Option<usize>,
+    start_epoch: usize,
+}
+
+fn meta(
+    cfg: &TrainConfig,
+    role: &str,
+    epoch: usize,
+    rec: Option<&EpochRecord>,
+    st: &State,
+    adam_step: i64,
+) -> CheckpointMeta {
+    CheckpointMeta {
+        format_version: FORMAT_VERSION,
+        code_version: code_version(),
+        role: role.to_string(),
+        epoch,
+        config: cfg.clone(),
+        net: cfg.net.clone(),
+        encode: cfg.encode_config(),
+        decode: cfg.decode_config(),
+        crop: cfg.crop_config(),
+        val_loss: rec.and_then(|r| r.val_loss),
+        val_success: rec.and_then(|r| r.val_success),
+        best_val_loss: st.best_val_loss,
+        best_epoch: st.best_epoch,
+        schedule: st.schedule.clone(),
+        adam_step,
+        weights_file: String::new(),
+        weights_hash: String::new(),
+        optimizer_file: None,
+        optimizer_hash: None,
+        created_unix_s: 0,
+    }
+}
+
+/// Trains (or resumes) the run of `cfg`; see [`crate::layout`] for what is written where.
+pub fn train_with(
+    cfg: &TrainConfig,
+    opts: &TrainOptions,
+    obs: &mut dyn TrainObserver,
+) -> Result<TrainOutcome> {
+    let wall = Instant::now();
+    cfg.validate()?;
+    let layout = RunLayout::new(&cfg.out);
+    std::fs::create_dir_all(&layout.root).map_err(|e| TrainError::io(&layout.root, e))?;
+    if let Some(t) = cfg.threads {
+        tch::set_num_threads(t.max(1) as i32);
+    }
+    let device = cfg.device.device()?;
+
+    let resume_from = if opts.resume && layout.last().is_file() {
+        let ck = Checkpoint::open(&layout.last())?;
+        let diff = config_differences(&ck.meta.config, cfg);
+        if !diff.is_empty() {
+            return Err(TrainError::Config(format!(
+                "--resume: {} was trained with another configuration (differs in: {}); use the same flags \
+                 (only --epochs, --threads may change) or another --out",
+                layout.last().display(),
+                diff.join(", ")
+            )));
+        }
+        Some(ck)
+    } else {
+        if opts.resume {
+            obs.on_message(&format!(
+                "--resume: no checkpoint at {}, starting a new run",
+                layout.last().display()
+            ));
+        } else if layout.last().is_file() {
+            return Err(TrainError::Config(format!(
+                "{} already holds a run (checkpoints/last.json); pass --resume to continue it or choose another --out",
+                layout.root.display()
+            )));
+        }
+        None
+    };
+
+    tch::manual_seed(cfg.seed as i64);
+    let mut engine = Engine::new(&cfg.net, device, cfg.precision, cfg.adam, cfg.lr, cfg.loss)?;
+    let mut st = State {
+        schedule: Plateau::new(cfg.lr, cfg.lr_factor, cfg.lr_patience, cfg.min_lr),
+        best_val_loss: None,
+        best_epoch: None,
+        start_epoch: 0,
+    };
+    let mut history: Vec<EpochRecord> = Vec::new();
+    if let Some(ck) = &resume_from {
+        checkpoint::load_weights(&mut engine.vs, &ck.weights)?;
+        let opt = ck.optimizer.as_ref().ok_or_else(|| {
+            TrainError::checkpoint(
+                &ck.sidecar,
+                "a `last` checkpoint without optimizer state cannot be resumed",
+            )
+        })?;
+        checkpoint::load_optimizer(&mut engine.adam, opt)?;
+        st.schedule = ck.meta.schedule.clone();
+        st.best_val_loss = ck.meta.best_val_loss;
+        st.best_epoch = ck.meta.best_epoch;
+        st.start_epoch = ck.meta.epoch;
+        engine.adam.set_lr(st.schedule.lr);
+        history = log::truncate(&layout.log(), ck.meta.epoch)?;
+    } else {
+        crate::fsutil::write_json(&layout.config(), cfg)?;
+        crate::fsutil::write_bytes(&layout.log(), b"")?;
+    }
+
+    obs.on_message("preparing the data set");
+    let data = prepare(cfg, &layout.root)?;
+    write_split(&layout, &data)?;
+    let train_maker = ItemMaker { cfg: cfg.clone(), augment: true, for_eval: false, with_targets: true };
+    let val_maker = ItemMaker { cfg: cfg.clone(), augment: false, for_eval: true, with_targets: true };
+    let train_loader = loader(&data.dataset, data.split.train.clone(), train_maker, cfg.batch, cfg.seed);
+    let val_indices =
+        if data.split.val.is_empty() { data.split.test.clone() } else { data.split.val.clone() };
+    let val_loader =
+        (!val_indices.is_empty()).then(|| loader(&data.dataset, val_indices, val_maker, cfg.batch, 0));
+    let batches = cfg
+        .max_batches_per_epoch
+        .map_or(train_loader.batches_per_epoch(), |m| m.min(train_loader.batches_per_epoch()));
+    obs.on_start(&RunInfo {
+        run_dir: layout.root.clone(),
+        start_epoch: st.start_epoch,
+        epochs: cfg.epochs,
+        batches_per_epoch: batches,
+        train_images: data.split.train.len(),
+        val_images: data.split.val.len(),
+        test_images: data.split.test.len(),
+    });
+
+    let sweep = SweepConfig { top_n: cfg.top_n.max(1), ..SweepConfig::default() };
+    for epoch in st.start_epoch..cfg.epochs {
+        let t0 = Instant::now();
+        let lr = engine.adam.lr();
+        let mut sum = StepLoss::default();
+        let (mut n_batches, mut samples) = (0usize, 0usize);
+        for (b, batch) in train_loader.epoch(epoch as u64).enumerate() {
+            if b >= batches {
+                break;
+            }
+            let items = batch?;
+            let x = input_tensor(&items, device);
+            let targets = target_tensors(&items, device);
+            let loss =
+                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| engine.step(&x, &targets))) {
+                    Ok(l) => l,
+                    Err(payload) => {
+                        let kept = layout.last().is_file().then(|| layout.last());
+                        return Err(TrainError::StepFailed {
+                            epoch: epoch + 1,
+                            batch: b + 1,
+                            message: panic_message(&payload),
+                            kept,
+                        });
+                    }
+                };
+            if !loss.total.is_finite() {
+                let kept = layout.last().is_file().then(|| layout.last());
+                return Err(TrainError::NonFiniteLoss {
+                    epoch: epoch + 1,
+                    batch: b + 1,
+                    value: loss.total,
+                    kept,
+                });
+            }
+            sum.total += loss.total;
+            sum.quality += loss.quality;
+            sum.angle += loss.angle;
+            sum.width += loss.width;
+            n_batches += 1;
+            samples += items.len();
+            obs.on_batch(&BatchProgress {
+                epoch: epoch + 1,
+                epochs: cfg.epochs,
+                batch: b + 1,
+                batches,
+                loss: loss.total,
+                epoch_loss: sum.total / n_batches as f64,
+                samples_per_s: samples as f64 / t0.elapsed().as_secs_f64().max(1e-9),
+            });
+        }
+        let train_s = t0.elapsed().as_secs_f64();
+        let nb = n_batches.max(1) as f64;
+        let mut rec = EpochRecord {
+            epoch: epoch + 1,
+            lr,
+            train_loss: sum.total / nb,
+            train_quality: sum.quality / nb,
+            train_angle: sum.angle / nb,
+            train_width: sum.width / nb,
+            val_loss: None,
+            val_quality: None,
+            val_angle: None,
+            val_width: None,
+            val_success: None,
+            val_jaccard_sweep: Default::default(),
+            val_angle_sweep: Default::default(),
+            samples,
+            samples_per_s: samples as f64 / train_s.max(1e-9),
+            epoch_s: 0.0,
+            best: false,
+        };
+        if let Some(vl) = &val_loader {
+            validate(&engine, cfg, vl, &sweep, &mut rec)?;
+        }
+        let metric = rec.val_loss.unwrap_or(rec.train_loss);
+        if !metric.is_finite() {
+            let kept = layout.last().is_file().then(|| layout.last());
+            return Err(TrainError::NonFiniteLoss { epoch: epoch + 1, batch: 0, value: metric, kept });
+        }
+        let next_lr = st.schedule.step(metric);
+        engine.adam.set_lr(next_lr);
+        if st.best_val_loss.is_none_or(|b| metric < b) {
+            st.best_val_loss = Some(metric);
+            st.best_epoch = Some(epoch + 1);
+            rec.best = true;
+        }
+        rec.epoch_s = t0.elapsed().as_secs_f64();
+        if rec.best {
+            checkpoint::save(
+                &layout.checkpoints(),
+                "best",
+                &engine.vs,
+                None,
+                meta(cfg, "best", epoch + 1, Some(&rec), &st, engine.adam.step_count()),
+            )?;
+        }
+        checkpoint::save(
+            &layout.checkpoints(),
+            "last",
+            &engine.vs,
+            Some(&engine.adam),
+            meta(cfg, "last", epoch + 1, Some(&rec), &st, engine.adam.step_count()),
+        )?;
+        log::append(&layout.log(), &rec)?;
+        obs.on_epoch(&rec);
+        history.push(rec);
+    }
+
+    let mut outcome = TrainOutcome {
+        run_dir: layout.root.clone(),
+        best_checkpoint: layout.best(),
+        last_checkpoint: layout.last(),
+        epochs_completed: cfg.epochs.max(st.start_epoch),
+        resumed_from_epoch: resume_from.as_ref().map(|c| c.meta.epoch),
+        best_epoch: st.best_epoch,
+        best_val_loss: st.best_val_loss,
+        test: None,
+        report: None,
+        plots: Vec::new(),
+        wall_s: 0.0,
+    };
+    if cfg.final_eval && layout.best().is_file() {
+        obs.on_message("evaluating the best checkpoint on the held-apart images");
+        let (report, report_md, plots) = final_evaluation(cfg, &layout, &data, &history, device)?;
+        outcome.test = Some(report);
+        outcome.report = Some(report_md);
+        outcome.plots = plots;
+    }
+    outcome.wall_s = wall.elapsed().as_secs_f64();
+    crate::fsutil::write_json(&layout.root.join("outcome.json"), &outcome)?;
+    Ok(outcome)
+}
+
+/// The text of a caught panic (tch turns libtorch errors into panics).
+fn panic_message(payload: &Box<dyn std::any::Any + Send>) -> String {
+    let text = payload
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_else(|| "unknown error".into());
+    // libtorch appends its C++ stack; the first line says what happened.
+    text.lines().next().unwrap_or("").to_string()
+}
+
+fn validate(
+    engine: &Engine,
+    cfg: &TrainConfig,
+    vl: &grasp_dataset::Loader<crate::data::Item>,
+    sweep: &SweepConfig,
+    rec: &mut EpochRecord,
+) -> Result<()> {
+    let mut evaluator = Evaluator::try_new(sweep.clone())?;
+    let decode = cfg.decode_config();
+    let mut sum = StepLoss::default();
+    let mut n = 0usize;
+    for batch in vl.epoch(0) {
+        let items = batch?;
+        let x = input_tensor(&items, engine.device);
+        let targets = target_tensors(&items, engine.device);
+        let (loss, out) = engine.eval_loss(&x, &targets);
+        let k = items.len() as f64;
+        sum.total += loss.total * k;
+        sum.quality += loss.quality * k;
+        sum.angle += loss.angle * k;
+        sum.width += loss.width * k;
+        n += items.len();
+        let maps = OutputMaps::new(&out);
+        for (b, item) in items.iter().enumerate() {
+            let grasps =
+                crate::predictor::to_original(&maps.decode(b, cfg.net.model, &decode)?, &item.transform);
+            evaluator.add_image(&item.id, &grasps, &item.gts, item.mask.as_ref().map(|m| m.view()));
+        }
+    }
+    let nf = n.max(1) as f64;
+    let s = evaluator.summary();
+    rec.val_loss = Some(sum.total / nf);
+    rec.val_quality = Some(sum.quality / nf);
+    rec.val_angle = Some(sum.angle / nf);
+    rec.val_width = Some(sum.width / nf);
+    rec.val_success = Some(s.success_rate);
+    rec.val_jaccard_sweep = s.jaccard_sweep;
+    rec.val_angle_sweep = s.angle_sweep;
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct SplitIds<'a> {
+    train: Vec<&'a str>,
+    val: Vec<&'a str>,
+    test: Vec<&'a str>,
+}
+
+fn write_split(layout: &RunLayout, data: &RunData) -> Result<()> {
+    use grasp_dataset::Dataset;
+    let ds = data.dataset.as_ref();
+    let ids = |v: &[usize]| v.iter().map(|&i| ds.sample_id(i)).collect::<Vec<_>>();
+    let doc =
+        SplitIds { train: ids(&data.split.train), val: ids(&data.split.val), test: ids(&data.split.test) };
+    crate::fsutil::write_json(&layout.split(), &doc)
+}
+
+/// Evaluates `best` on the test part (or validation part) and writes `eval/`.
+fn final_evaluation(
+    cfg: &TrainConfig,
+    layout: &RunLayout,
+    data: &RunData,
+    history: &[EpochRecord],
+    device: tch::Device,
+) -> Result<(EvalReport, PathBuf, Vec<PathBuf>)> {
+    let ck = Checkpoint::open(&layout.best())?;
+    let predictor = Predictor::from_checkpoint(&ck, device, cfg.precision)?;
+    let (indices, part) = if data.split.test.is_empty() {
+        (data.split.val.clone(), "validation part (no test part: train_fraction 1)")
+    } else {
+        (data.split.test.clone(), "held-apart test part")
+    };
+    let opts = EvalOptions {
+        sweep: SweepConfig { top_n: cfg.top_n.max(1), ..SweepConfig::default() },
+        batch: 1,
+        workers: cfg.workers,
+    };
+    let mut out = evaluate(&predictor, cfg, &data.dataset, indices, &opts)?;
+    out.report.dataset = cfg.data.dataset.to_string();
+    out.report.data_path = cfg
+        .data
+        .path
+        .as_ref()
+        .map(|p| p.display().to_string())
+        .or_else(|| Some(layout.data().display().to_string()));
+    out.report.split = format!("{}-wise {part}", cfg.data.split);
+    out.report.checkpoint = Some(ck.sidecar.display().to_string());
+    let dir = layout.eval_dir();
+    let (md, plots) = crate::report::write_eval_dir(&dir, &out, Some(&ck.meta), history)?;
+    Ok((out.report, md, plots))
+}

@@ -1,0 +1,20 @@
+//! Small synthetic runs shared by the integration tests.
+#![allow(dead_code)]
+use grasp_train::{DatasetKind, SynthSpec, TrainConfig};
+use std::path::Path;
+
+/// A tiny, fast configuration: 320 x 240 scenes, the 160 px window resampled to `size`, one
+/// loader thread, two libtorch threads.
+pub fn tiny_config(out: &Path, data: &Path, count: usize, size: usize) -> TrainConfig {
+    let mut c = TrainConfig::quick(DatasetKind::Synthetic);
+    c.out = out.to_path_buf();
+    c.data.path = Some(data.to_path_buf());
+    c.data.synth = SynthSpec { count, seed: 7, image_width_px: 320 };
+    c.size = size;
+    c.window_px = Some(160.0);
+    c.batch = 4;
+    c.workers = 1;
+    c.threads = Some(2);
+    c.final_eval = false;
+    c
+}

@@ -1,0 +1,35 @@
+//! The exported TorchScript module, loaded back through libtorch, gives our network's outputs.
+mod common;
+
+use grasp_train::export::{export, flatten, inference_model, output_names, run_module, sidecar_of};
+use grasp_train::{train, Checkpoint};
+use tch::{Device, Kind, Tensor};
+
+#[test]
+fn exported_module_matches_the_network() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, model) in [("paper", grasp_net::ModelKind::Paper), ("gr", grasp_net::ModelKind::GrConvNet)] {
+        let mut cfg = common::tiny_config(&dir.path().join(name), &dir.path().join("data"), 8, 32);
+        cfg.set_model(model);
+        cfg.epochs = 1;
+        cfg.max_batches_per_epoch = Some(1);
+        let out = train(&cfg).unwrap();
+        let module = dir.path().join(format!("{name}.pt"));
+        let info = export(&out.best_checkpoint, &module).unwrap();
+        assert!(sidecar_of(&module).is_file());
+        let ck = Checkpoint::open(&out.best_checkpoint).unwrap();
+        let ours = inference_model(&ck).unwrap();
+        tch::manual_seed(3);
+        // A batch of two, unlike the traced example: the module must not have baked in the shape.
+        let x = Tensor::randn([2, 4, 32, 32], (Kind::Float, Device::Cpu));
+        let expected = flatten(&ours.forward(&x));
+        assert_eq!(info.outputs, output_names(&ours.forward(&x)));
+        let got = run_module(&module, &x).unwrap();
+        assert_eq!(got.len(), expected.len(), "{name}");
+        for ((g, e), n) in got.iter().zip(&expected).zip(&info.outputs) {
+            assert_eq!(g.size(), e.size(), "{name} {n}");
+            let diff = (g - e).abs().max().double_value(&[]);
+            assert!(diff < 1e-5, "{name} {n}: differs by {diff}");
+        }
+    }
+}

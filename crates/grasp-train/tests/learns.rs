@@ -1,0 +1,65 @@
+//! A short training on a tiny synthetic set beats the untrained network clearly, in fp32 and in
+//! bf16 mixed precision.
+mod common;
+
+use grasp_metrics::SweepConfig;
+use grasp_net::Precision;
+use grasp_train::data::prepare;
+use grasp_train::{evaluate, train, Checkpoint, EvalOptions, Predictor, TrainConfig};
+use tch::Device;
+
+/// Success rate (Jaccard 0.25, 30 degrees, top-3) of the network in `vs` on every image of the
+/// run's data set.
+fn success(cfg: &TrainConfig, vs: &tch::nn::VarStore) -> f64 {
+    let data = prepare(cfg, &cfg.out).unwrap();
+    let mut p = Predictor::from_training(vs, cfg, Device::Cpu, Precision::Fp32).unwrap();
+    p.set_top_n(3);
+    let n = grasp_dataset::Dataset::len(data.dataset.as_ref());
+    let opts =
+        EvalOptions { sweep: SweepConfig { top_n: 3, ..SweepConfig::default() }, batch: 8, workers: 1 };
+    evaluate(&p, cfg, &data.dataset, (0..n).collect(), &opts).unwrap().report.summary.success_rate
+}
+
+fn config(dir: &std::path::Path, name: &str, precision: Precision) -> TrainConfig {
+    let mut c = common::tiny_config(&dir.join(name), &dir.join("data"), 16, 64);
+    c.window_px = Some(128.0);
+    c.epochs = 40;
+    c.lr_patience = 100;
+    c.data.train_fraction = 1.0;
+    c.data.val_fraction = 0.0;
+    c.augment = grasp_dataset::AugmentConfig::none();
+    c.precision = precision;
+    c.top_n = 3;
+    c
+}
+
+#[test]
+fn short_training_beats_the_untrained_network_in_fp32_and_bf16() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = config(dir.path(), "fp32", Precision::Fp32);
+    tch::manual_seed(base.seed as i64);
+    let vs = tch::nn::VarStore::new(Device::Cpu);
+    let _net = grasp_net::build(&vs.root(), &base.net);
+    let untrained = success(&base, &vs);
+
+    let mut rates = Vec::new();
+    for (name, precision) in [("fp32", Precision::Fp32), ("bf16", Precision::Bf16)] {
+        let cfg = config(dir.path(), name, precision);
+        let out = train(&cfg).unwrap();
+        let log = grasp_train::log::read(&cfg.out.join("log.jsonl")).unwrap();
+        assert!(
+            log.last().unwrap().train_loss < 0.7 * log[0].train_loss,
+            "{name}: the loss did not fall: {log:?}"
+        );
+        let ck = Checkpoint::open(&out.last_checkpoint).unwrap();
+        let (vs, _) = ck.load_model(Device::Cpu).unwrap();
+        rates.push((name, success(&cfg, &vs)));
+    }
+    eprintln!("success on the training images: untrained {untrained:.3}, trained {rates:?}");
+    for (name, rate) in &rates {
+        assert!(
+            *rate >= untrained + 0.3,
+            "{name}: success {rate:.3} after training, {untrained:.3} untrained (all: {rates:?})"
+        );
+    }
+}

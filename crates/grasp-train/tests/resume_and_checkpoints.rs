@@ -1,0 +1,139 @@
+//! Resume reproduces an uninterrupted run; damaged or mismatched checkpoints are refused with
+//! errors that say what is wrong.
+mod common;
+
+use grasp_net::{ModelKind, NetConfig, Precision};
+use grasp_train::checkpoint::load_weights;
+use grasp_train::{train, train_with, Checkpoint, Silent, TrainError, TrainOptions};
+use std::collections::BTreeMap;
+use tch::{nn::VarStore, Device, Kind, Tensor};
+
+fn weights(path: &std::path::Path) -> BTreeMap<String, Tensor> {
+    Tensor::read_safetensors(path).unwrap().into_iter().collect()
+}
+
+fn tiny(dir: &std::path::Path, name: &str, epochs: usize) -> grasp_train::TrainConfig {
+    let mut c = common::tiny_config(&dir.join(name), &dir.join("data"), 8, 32);
+    c.epochs = epochs;
+    c.max_batches_per_epoch = Some(2);
+    c.precision = Precision::Fp32;
+    c
+}
+
+#[test]
+fn resume_gives_the_same_weights_as_an_uninterrupted_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let full = train(&tiny(dir.path(), "full", 3)).unwrap();
+    assert_eq!(full.epochs_completed, 3);
+    // Interrupted after epoch 1, then resumed to 3.
+    train(&tiny(dir.path(), "parts", 1)).unwrap();
+    let resumed =
+        train_with(&tiny(dir.path(), "parts", 3), &TrainOptions { resume: true }, &mut Silent).unwrap();
+    assert_eq!(resumed.resumed_from_epoch, Some(1));
+    let a = weights(&dir.path().join("full/checkpoints/last.safetensors"));
+    let b = weights(&dir.path().join("parts/checkpoints/last.safetensors"));
+    assert_eq!(a.len(), b.len());
+    let mut max_diff = 0f64;
+    for (k, t) in &a {
+        let d = (t - &b[k]).abs().max().to_kind(Kind::Double).double_value(&[]);
+        max_diff = max_diff.max(d);
+    }
+    assert!(max_diff == 0.0, "resumed weights differ by up to {max_diff}");
+    let la = grasp_train::log::read(&dir.path().join("full/log.jsonl")).unwrap();
+    let lb = grasp_train::log::read(&dir.path().join("parts/log.jsonl")).unwrap();
+    assert_eq!(la.len(), 3);
+    assert_eq!(lb.len(), 3);
+    for (x, y) in la.iter().zip(&lb) {
+        assert_eq!((x.epoch, x.train_loss, x.val_loss, x.lr), (y.epoch, y.train_loss, y.val_loss, y.lr));
+    }
+    // A different configuration is refused, naming the field.
+    let mut other = tiny(dir.path(), "parts", 4);
+    other.lr = 0.5;
+    let e = train_with(&other, &TrainOptions { resume: true }, &mut Silent).unwrap_err().to_string();
+    assert!(e.contains("lr"), "{e}");
+    // And a fresh run into an existing run folder is refused.
+    let e = train(&tiny(dir.path(), "parts", 3)).unwrap_err().to_string();
+    assert!(e.contains("--resume"), "{e}");
+}
+
+#[test]
+fn damaged_and_mismatched_checkpoints_are_refused_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = train(&tiny(dir.path(), "run", 1)).unwrap();
+    let ck = Checkpoint::open(&out.best_checkpoint).unwrap();
+    assert_eq!(ck.meta.epoch, 1);
+    assert!(ck.meta.config.net.deformable);
+
+    // The paper net's weights do not fit GR-ConvNet: both kinds of keys are named.
+    let mut vs = VarStore::new(Device::Cpu);
+    let _net = grasp_net::build(&vs.root(), &NetConfig::for_model(ModelKind::GrConvNet, 4));
+    let e = load_weights(&mut vs, &ck.weights).unwrap_err();
+    match &e {
+        TrainError::KeyMismatch { missing, unexpected, .. } => {
+            assert!(missing.iter().any(|k| k == "conv1.weight"), "{missing:?}");
+            assert!(unexpected.iter().any(|k| k.starts_with("res5.conv2.offset")), "{unexpected:?}");
+        }
+        other => panic!("expected a key mismatch, got {other}"),
+    }
+    let msg = e.to_string();
+    assert!(
+        msg.contains("50 missing key(s)") && msg.contains("unexpected key(s)") && msg.contains("bn1.bias"),
+        "{msg}"
+    );
+
+    // A file with one key removed and one renamed.
+    let mut tensors: Vec<(String, Tensor)> = Tensor::read_safetensors(&ck.weights).unwrap();
+    tensors.retain(|(k, _)| k != "stem.conv.weight");
+    for (k, _) in tensors.iter_mut() {
+        if k == "stage3.head.width.bias" {
+            *k = "stage3.head.wdth.bias".into();
+        }
+    }
+    let edited = dir.path().join("edited.safetensors");
+    Tensor::write_safetensors(&tensors, &edited).unwrap();
+    let mut vs = VarStore::new(Device::Cpu);
+    let _net = grasp_net::build(&vs.root(), &ck.meta.net);
+    let msg = load_weights(&mut vs, &edited).unwrap_err().to_string();
+    assert!(msg.contains("stem.conv.weight") && msg.contains("stage3.head.width.bias"), "{msg}");
+    assert!(msg.contains("stage3.head.wdth.bias"), "{msg}");
+
+    // A truncated weights file: the sidecar's hash catches it, and the raw reader refuses it.
+    let bytes = std::fs::read(&ck.weights).unwrap();
+    std::fs::write(&ck.weights, &bytes[..bytes.len() / 2]).unwrap();
+    let msg = Checkpoint::open(&out.best_checkpoint).unwrap_err().to_string();
+    assert!(msg.contains("does not match its sidecar"), "{msg}");
+    let msg = load_weights(&mut vs, &ck.weights).unwrap_err().to_string();
+    assert!(msg.contains("not a readable safetensors file"), "{msg}");
+
+    // A missing sidecar is named.
+    let msg = Checkpoint::open(&dir.path().join("nothing.safetensors")).unwrap_err().to_string();
+    assert!(msg.contains("nothing.json") && msg.contains("missing checkpoint sidecar"), "{msg}");
+}
+
+#[test]
+fn an_exploding_loss_stops_with_a_clear_message_and_keeps_the_last_good_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    // A good first epoch.
+    let mut c = tiny(dir.path(), "boom", 1);
+    c.net.deformable = false;
+    train(&c).unwrap();
+    // Then an absurd learning rate, planted in the checkpoint so that --resume accepts it.
+    let last = dir.path().join("boom/checkpoints/last.json");
+    let mut meta: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&last).unwrap()).unwrap();
+    meta["config"]["lr"] = serde_json::json!(1e30);
+    meta["schedule"]["lr"] = serde_json::json!(1e30);
+    std::fs::write(&last, serde_json::to_string(&meta).unwrap()).unwrap();
+    c.lr = 1e30;
+    c.epochs = 3;
+    let e = train_with(&c, &TrainOptions { resume: true }, &mut Silent).unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, TrainError::NonFiniteLoss { epoch: 2, .. }), "{msg}");
+    assert!(
+        msg.contains("training stopped: the loss became") && msg.contains("last good checkpoint is kept at"),
+        "{msg}"
+    );
+    assert!(msg.contains("last.json"), "{msg}");
+    let kept = Checkpoint::open(&last).unwrap();
+    assert_eq!(kept.meta.epoch, 1);
+    assert_eq!(grasp_train::log::read(&dir.path().join("boom/log.jsonl")).unwrap().len(), 1);
+}
