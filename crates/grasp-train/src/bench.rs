@@ -61,6 +61,9 @@ pub struct BenchTrainEntry {
     /// Fixed batch already in memory: forward, loss, backward, Adam.
     pub network_samples_per_s: f64,
     pub network_step_ms_median: f64,
+    /// CPU time of the process per network-only step (all threads), seconds: on a shared machine
+    /// this is less disturbed by other load than the wall time.
+    pub network_cpu_s_per_step: Option<f64>,
     /// The same steps fed by the loader (augmented crops, inputs and labels made in its threads).
     pub with_data_samples_per_s: f64,
     /// `with_data_samples_per_s` over the PyTorch GR-ConvNet anchor.
@@ -81,6 +84,15 @@ pub struct BenchTrainReport {
     pub anchor_grconvnet_pytorch_fp32_samples_per_s: f64,
     /// bf16 with data over fp32 with data, per model.
     pub bf16_speedup: std::collections::BTreeMap<String, f64>,
+}
+
+/// User + system CPU seconds of this process so far (Linux `/proc/self/stat`).
+pub fn process_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let fields: Vec<&str> = stat.rsplit(')').next()?.split_whitespace().collect();
+    let ticks = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+    // The kernel reports USER_HZ ticks, 100 per second on Linux.
+    Some(ticks / 100.0)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -158,13 +170,21 @@ pub fn bench_train(cfg: &BenchTrainConfig) -> Result<BenchTrainReport> {
             let x = input_tensor(&items, tch::Device::Cpu);
             let y = target_tensors(&items, tch::Device::Cpu);
             let mut times = Vec::new();
+            let mut cpu_start = None;
             for i in 0..want {
+                if i == cfg.warmup {
+                    cpu_start = process_cpu_s();
+                }
                 let t = Instant::now();
                 engine.step(&x, &y);
                 if i >= cfg.warmup {
                     times.push(t.elapsed().as_secs_f64());
                 }
             }
+            let cpu_per_step = match (cpu_start, process_cpu_s()) {
+                (Some(a), Some(b)) => Some((b - a) / cfg.iters as f64),
+                _ => None,
+            };
             let step_s = median(times);
             // With the loader feeding the steps.
             let mut done = 0usize;
@@ -197,6 +217,7 @@ pub fn bench_train(cfg: &BenchTrainConfig) -> Result<BenchTrainReport> {
                 precision: precision.name().to_string(),
                 network_samples_per_s: cfg.batch as f64 / step_s,
                 network_step_ms_median: 1e3 * step_s,
+                network_cpu_s_per_step: cpu_per_step,
                 with_data_samples_per_s: with,
                 vs_anchor: with / ANCHOR_GRCONVNET_PYTORCH_SAMPLES_PER_S,
             });

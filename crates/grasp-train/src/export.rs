@@ -1,9 +1,11 @@
 //! `grasp export`: a TorchScript module traced from our network (batch norm folded, fp32), that
-//! `torch.jit.load` in Python and `torch::jit::load` in C++ read. Input `[N, C, S, S]` prepared
-//! as the data pipeline does (`[depth, r, g, b]`, see `grasp_dataset::to_input`); outputs a
-//! tuple of tensors, for each scale (0 = S first) `quality, angle` (paper net: `[N, K, H, W]`
-//! angle-class scores) or `quality, cos2, sin2` (GR-ConvNet), then `width`. A JSON file beside
-//! the module (`model.pt.json`) says the same for programs.
+//! `torch.jit.load` in Python and `torch::jit::load` in C++ read. Tracing records the shapes
+//! the Rust code computes, so the module takes exactly the traced input shape, `[1, C, S, S]`
+//! (one image per call; `input_shape` in the JSON). Input prepared
+//! as the data pipeline does (`[depth, r, g, b]`, see `grasp_dataset::to_input`); output one
+//! tensor `[N, C_out, S, S]`, the full-scale maps stacked on the channels: quality, then the K
+//! angle-class scores (paper net) or cos 2theta and sin 2theta (GR-ConvNet), then width. A JSON
+//! file beside the module (`model.pt.json`) says the same for programs.
 use crate::checkpoint::Checkpoint;
 use crate::error::{Result, TrainError};
 use grasp_net::{InferenceModel, InferenceOptions, NetOutput, Precision};
@@ -23,31 +25,30 @@ pub struct ExportInfo {
     pub code_version: String,
 }
 
-/// The outputs of a network as the flat list the traced module returns.
-pub fn flatten(out: &NetOutput) -> Vec<Tensor> {
-    let mut v = Vec::new();
-    for s in &out.scales {
-        v.push(s.quality.shallow_clone());
-        for t in [&s.angle, &s.cos2, &s.sin2].into_iter().flatten() {
-            v.push(t.shallow_clone());
-        }
-        v.push(s.width.shallow_clone());
-    }
-    v
+/// The full-scale maps concatenated along the channels, `[N, C_out, S, S]`: what the traced
+/// module returns (TorchScript methods return one value; decoding needs only scale 0).
+pub fn full_scale_stack(out: &NetOutput) -> Tensor {
+    let s = out.full();
+    let mut parts = vec![s.quality.shallow_clone()];
+    parts.extend([&s.angle, &s.cos2, &s.sin2].into_iter().flatten().map(Tensor::shallow_clone));
+    parts.push(s.width.shallow_clone());
+    Tensor::cat(&parts, 1)
 }
 
-/// Names of [`flatten`]'s tensors, e.g. `scale0.quality`.
-pub fn output_names(out: &NetOutput) -> Vec<String> {
-    let mut v = Vec::new();
-    for (i, s) in out.scales.iter().enumerate() {
-        v.push(format!("scale{i}.quality"));
-        for (name, t) in [("angle", &s.angle), ("cos2", &s.cos2), ("sin2", &s.sin2)] {
-            if t.is_some() {
-                v.push(format!("scale{i}.{name}"));
-            }
+/// What each channel of [`full_scale_stack`] holds, as ranges: e.g. `quality: 0`,
+/// `angle: 1..19` (class i = i * 180 / K degrees), `width: 19`.
+pub fn output_channels(out: &NetOutput) -> Vec<String> {
+    let s = out.full();
+    let mut v = vec!["quality: 0".to_string()];
+    let mut next = 1;
+    for (name, t) in [("angle classes", &s.angle), ("cos2", &s.cos2), ("sin2", &s.sin2)] {
+        if let Some(t) = t {
+            let k = t.size()[1];
+            v.push(if k == 1 { format!("{name}: {next}") } else { format!("{name}: {next}..{}", next + k) });
+            next += k;
         }
-        v.push(format!("scale{i}.width"));
     }
+    v.push(format!("width (x width_max): {next}"));
     v
 }
 
@@ -69,8 +70,8 @@ pub fn export(checkpoint: &Path, out: &Path) -> Result<ExportInfo> {
     let meta = &ckpt.meta;
     let shape = [1, meta.net.input_channels, meta.crop.size as i64, meta.crop.size as i64];
     let example = Tensor::zeros(shape, (Kind::Float, Device::Cpu));
-    let names = output_names(&model.forward(&example));
-    let mut closure = |inputs: &[Tensor]| flatten(&model.forward(&inputs[0]));
+    let names = output_channels(&model.forward(&example));
+    let mut closure = |inputs: &[Tensor]| vec![full_scale_stack(&model.forward(&inputs[0]))];
     let module = tch::no_grad(|| {
         CModule::create_by_tracing("GraspNet", "forward", &[example.shallow_clone()], &mut closure)
     })?;
@@ -97,22 +98,8 @@ pub fn sidecar_of(module: &Path) -> PathBuf {
     PathBuf::from(format!("{}.json", module.display()))
 }
 
-/// Runs an exported module (as any libtorch program would) and returns its flat outputs.
-pub fn run_module(module: &Path, input: &Tensor) -> Result<Vec<Tensor>> {
+/// Runs an exported module (as any libtorch program would) on `input`.
+pub fn run_module(module: &Path, input: &Tensor) -> Result<Tensor> {
     let m = CModule::load(module)?;
-    let out = tch::no_grad(|| m.forward_is(&[tch::IValue::Tensor(input.shallow_clone())]))?;
-    match out {
-        tch::IValue::Tuple(v) | tch::IValue::GenericList(v) => v
-            .into_iter()
-            .map(|iv| match iv {
-                tch::IValue::Tensor(t) => Ok(t),
-                other => Err(TrainError::Config(format!(
-                    "{}: output is not a tensor: {other:?}",
-                    module.display()
-                ))),
-            })
-            .collect(),
-        tch::IValue::Tensor(t) => Ok(vec![t]),
-        other => Err(TrainError::Config(format!("{}: unexpected output {other:?}", module.display()))),
-    }
+    Ok(tch::no_grad(|| m.forward_ts(&[input.shallow_clone()]))?)
 }

@@ -464,7 +464,8 @@ fn final_evaluation(
     device: tch::Device,
 ) -> Result<(EvalReport, PathBuf, Vec<PathBuf>)> {
     let ck = Checkpoint::open(&layout.best())?;
-    let predictor = Predictor::from_checkpoint(&ck, device, cfg.precision)?;
+    // fp32 inference whatever the training precision: the report states the model's accuracy.
+    let predictor = Predictor::from_checkpoint(&ck, device, grasp_net::Precision::Fp32)?;
     let (indices, part) = if data.split.test.is_empty() {
         (data.split.val.clone(), "validation part (no test part: train_fraction 1)")
     } else {

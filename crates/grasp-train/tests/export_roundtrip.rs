@@ -1,7 +1,9 @@
 //! The exported TorchScript module, loaded back through libtorch, gives our network's outputs.
 mod common;
 
-use grasp_train::export::{export, flatten, inference_model, output_names, run_module, sidecar_of};
+use grasp_train::export::{
+    export, full_scale_stack, inference_model, output_channels, run_module, sidecar_of,
+};
 use grasp_train::{train, Checkpoint};
 use tch::{Device, Kind, Tensor};
 
@@ -20,16 +22,15 @@ fn exported_module_matches_the_network() {
         let ck = Checkpoint::open(&out.best_checkpoint).unwrap();
         let ours = inference_model(&ck).unwrap();
         tch::manual_seed(3);
-        // A batch of two, unlike the traced example: the module must not have baked in the shape.
-        let x = Tensor::randn([2, 4, 32, 32], (Kind::Float, Device::Cpu));
-        let expected = flatten(&ours.forward(&x));
-        assert_eq!(info.outputs, output_names(&ours.forward(&x)));
+        // Random values, unlike the zeros it was traced with (tracing fixes the shape, not values).
+        let x = Tensor::randn([1, 4, 32, 32], (Kind::Float, Device::Cpu));
+        let expected = full_scale_stack(&ours.forward(&x));
+        assert_eq!(info.outputs, output_channels(&ours.forward(&x)));
         let got = run_module(&module, &x).unwrap();
-        assert_eq!(got.len(), expected.len(), "{name}");
-        for ((g, e), n) in got.iter().zip(&expected).zip(&info.outputs) {
-            assert_eq!(g.size(), e.size(), "{name} {n}");
-            let diff = (g - e).abs().max().double_value(&[]);
-            assert!(diff < 1e-5, "{name} {n}: differs by {diff}");
-        }
+        assert_eq!(got.size(), expected.size(), "{name}");
+        let channels = if model == grasp_net::ModelKind::Paper { 20 } else { 4 };
+        assert_eq!(got.size(), [1, channels, 32, 32], "{name}");
+        let diff = (&got - &expected).abs().max().double_value(&[]);
+        assert!(diff < 1e-5, "{name}: differs by {diff}");
     }
 }

@@ -62,16 +62,17 @@ pub fn run(a: Args) -> Result<()> {
         r.size, r.batch, r.threads, r.iters, r.data
     );
     println!(
-        "{:<10} {:<6} {:>16} {:>14} {:>18} {:>10}",
-        "model", "prec", "network samp/s", "step ms", "with data samp/s", "vs anchor"
+        "{:<10} {:<6} {:>16} {:>10} {:>12} {:>18} {:>10}",
+        "model", "prec", "network samp/s", "step ms", "cpu s/step", "with data samp/s", "vs anchor"
     );
     for e in &r.entries {
         println!(
-            "{:<10} {:<6} {:>16.2} {:>14.0} {:>18.2} {:>9.2}x",
+            "{:<10} {:<6} {:>16.2} {:>10.0} {:>12} {:>18.2} {:>9.2}x",
             e.model,
             e.precision,
             e.network_samples_per_s,
             e.network_step_ms_median,
+            e.network_cpu_s_per_step.map_or("-".into(), |c| format!("{c:.2}")),
             e.with_data_samples_per_s,
             e.vs_anchor
         );

@@ -9,7 +9,7 @@ pub struct Args {
     pub checkpoint: PathBuf,
     #[arg(long, value_name = "model.pt")]
     pub out: PathBuf,
-    /// Print the description (input shape, output order) as JSON.
+    /// Print the description (input shape, output channels) as JSON.
     #[arg(long)]
     pub json: bool,
 }
