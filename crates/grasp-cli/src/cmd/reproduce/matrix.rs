@@ -80,10 +80,9 @@ impl Variant {
 }
 
 pub const QUICK_SIZE: usize = 96;
-pub const QUICK_BASE_CHANNELS: i64 = 16;
-pub const QUICK_EPOCHS: usize = 8;
-pub const QUICK_SYNTH_IMAGES: usize = 160;
-const QUICK_EXTRA_SYNTH: usize = 96;
+pub const QUICK_EPOCHS: usize = 10;
+pub const QUICK_SYNTH_IMAGES: usize = 240;
+const QUICK_EXTRA_SYNTH: usize = 144;
 
 pub const DATASETS: [DatasetKind; 3] = [DatasetKind::Synthetic, DatasetKind::Cornell, DatasetKind::Jacquard];
 
@@ -122,9 +121,10 @@ pub fn base_config(
         Budget::Quick => {
             let mut c = TrainConfig::quick(dataset);
             // 63 runs in about an hour on 2 quiet cores: 96 px inputs (the 224 px window
-            // resampled), a net of half the paper's width, few epochs.
+            // resampled), the paper's width, few epochs. Calibrated on this machine: at half
+            // the width, 160 scenes and 8 epochs the paper net reached 6% on synthetic; at full
+            // width, 320 scenes and 12 epochs 41% (115 s a run, too slow for 63 runs).
             c.size = QUICK_SIZE;
-            c.net.base_channels = QUICK_BASE_CHANNELS;
             c.epochs = QUICK_EPOCHS;
             c.lr_patience = 2;
             c.precision = Precision::Bf16;
