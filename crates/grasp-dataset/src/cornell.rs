@@ -1,7 +1,9 @@
 //! The Cornell layout: `ROOT/NN/pcdXXXX{r.png, d.tiff, cpos.txt, cneg.txt}` and, when `d.tiff` is
 //! missing, the point cloud `pcdXXXX.txt`. Files may also sit directly in `ROOT`. The synthetic
 //! generator adds an optional `pcdXXXXmask.png`, read when present.
-use crate::dataset::{check_same_size, file_names, read_bytes, sorted_subdirs, NanReporter};
+use crate::dataset::{
+    check_same_size, file_names, read_bytes, read_optional_mask, sorted_subdirs, NanReporter,
+};
 use crate::labels::{parse_cornell_rects, ParsedRects};
 use crate::{inpaint, io, pcd, Dataset, DatasetError, Sample};
 use std::collections::HashMap;
@@ -190,14 +192,7 @@ impl Dataset for CornellDataset {
         let (rows, cols, _) = rgb.dim();
         let (depth, depth_path) = self.load_depth(index, rows, cols)?;
         check_same_size(&rgb, &rgb_path, depth.dim(), &depth_path)?;
-        let mask_path = self.path(index, "mask.png");
-        let mask = if mask_path.is_file() {
-            let m = io::read_mask(&mask_path)?;
-            check_same_size(&rgb, &rgb_path, m.dim(), &mask_path)?;
-            Some(m)
-        } else {
-            None
-        };
+        let mask = read_optional_mask(&self.path(index, "mask.png"), &rgb, &rgb_path)?;
         let e = &self.entries[index];
         Ok(Sample {
             id: e.id.clone(),

@@ -145,3 +145,17 @@ pub(crate) fn check_same_size(
     }
     Ok(())
 }
+
+/// The optional `mask.png` beside an image, checked against the image's size.
+pub(crate) fn read_optional_mask(
+    mask_path: &Path,
+    rgb: &ndarray::Array3<u8>,
+    rgb_path: &Path,
+) -> Result<Option<ndarray::Array2<bool>>, DatasetError> {
+    if !mask_path.is_file() {
+        return Ok(None);
+    }
+    let m = crate::io::read_mask(mask_path)?;
+    check_same_size(rgb, rgb_path, m.dim(), mask_path)?;
+    Ok(Some(m))
+}

@@ -1,7 +1,9 @@
 //! The Jacquard layout: `ROOT/<objectid>/<view>_<objectid>_{RGB.png, perfect_depth.tiff,
 //! stereo_depth.tiff, mask.png, grasps.txt}`, object folders possibly one level deeper
 //! (`ROOT/Jacquard_Dataset_N/<objectid>/`, as the download unpacks).
-use crate::dataset::{check_same_size, file_names, read_bytes, sorted_subdirs, NanReporter};
+use crate::dataset::{
+    check_same_size, file_names, read_bytes, read_optional_mask, sorted_subdirs, NanReporter,
+};
 use crate::labels::{parse_jacquard_grasps, ParsedRects};
 use crate::{inpaint, io, Dataset, DatasetError, Sample};
 use std::path::{Path, PathBuf};
@@ -108,14 +110,7 @@ impl Dataset for JacquardDataset {
         let mut depth = io::read_depth_tiff(&depth_path)?;
         check_same_size(&rgb, &rgb_path, depth.dim(), &depth_path)?;
         inpaint::inpaint_depth(&mut depth);
-        let mask_path = self.path(index, "mask.png");
-        let mask = if mask_path.is_file() {
-            let m = io::read_mask(&mask_path)?;
-            check_same_size(&rgb, &rgb_path, m.dim(), &mask_path)?;
-            Some(m)
-        } else {
-            None
-        };
+        let mask = read_optional_mask(&self.path(index, "mask.png"), &rgb, &rgb_path)?;
         let e = &self.entries[index];
         Ok(Sample {
             id: e.id.clone(),

@@ -1,15 +1,10 @@
 //! `grasp dataset-stats`: counts of a Cornell or Jacquard folder, read from its label files.
-use grasp_dataset::{stats, DatasetFormat};
-use std::path::PathBuf;
+use grasp_dataset::stats;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Data set layout: cornell or jacquard.
-    #[arg(long)]
-    pub format: DatasetFormat,
-    /// The data set folder.
-    #[arg(long)]
-    pub path: PathBuf,
+    #[command(flatten)]
+    pub data: super::dataset_args::DatasetArgs,
     /// Print one JSON object (images, positive_grasps, negative_grasps, dropped_nan_grasps,
     /// objects, ...) instead of a table.
     #[arg(long)]
@@ -17,7 +12,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let s = stats(args.format, &args.path)?;
+    let s = stats(args.data.format, &args.data.path)?;
     if args.json {
         println!("{}", serde_json::to_string(&s)?);
         return Ok(());

@@ -8,7 +8,7 @@
 //! `quality.png`, `angle.png` (hue = arg-max class, brightness = its value), `width.png`.
 use anyhow::{bail, Context};
 use grasp_core::GraspRect;
-use grasp_dataset::{test_crop, CropConfig, DatasetFormat};
+use grasp_dataset::{test_crop, CropConfig};
 use grasp_labels::{encode, EncodeConfig, LabelMode};
 use ndarray::{Array2, Array3};
 use ndarray_npy::WriteNpyExt;
@@ -18,12 +18,8 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Data set layout: cornell or jacquard.
-    #[arg(long)]
-    pub format: DatasetFormat,
-    /// Data set folder.
-    #[arg(long)]
-    pub path: PathBuf,
+    #[command(flatten)]
+    pub data: super::dataset_args::DatasetArgs,
     /// Sample id (Cornell `pcd0100`, Jacquard `<view>_<objectid>`).
     #[arg(long)]
     pub sample: String,
@@ -42,20 +38,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.size < 4 {
         bail!("--size {} is too small: expected at least 4 (three scales down to S/4)", args.size);
     }
-    let ds = grasp_dataset::open(args.format, &args.path)
-        .with_context(|| format!("cannot open {} data set {}", args.format, args.path.display()))?;
-    let Some(index) = ds.find(&args.sample) else {
-        let some: Vec<&str> = (0..ds.len().min(5)).map(|i| ds.sample_id(i)).collect();
-        bail!(
-            "no sample {:?} in {} ({} samples; ids look like {})",
-            args.sample,
-            args.path.display(),
-            ds.len(),
-            some.join(", ")
-        );
-    };
+    let ds = args.data.open()?;
+    let index = args.data.find(ds.as_ref(), &args.sample)?;
     let sample = ds.get(index)?;
-    let crop = test_crop(&sample, &CropConfig::for_format(args.format, args.size));
+    let crop = test_crop(&sample, &CropConfig::for_format(args.data.format, args.size));
     let rects: Vec<GraspRect> = crop.positives.iter().copied().filter(GraspRect::is_finite).collect();
 
     let cfg = EncodeConfig::new(args.size, args.mode);
@@ -88,7 +74,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
     println!(
         "{} {}: {} positive rectangle(s) in the {} px crop, {} labels, {} files in {}",
-        args.format,
+        args.data.format,
         crop.id,
         rects.len(),
         args.size,

@@ -3,6 +3,7 @@ pub mod bench_infer;
 pub mod bench_metric;
 pub mod bench_train;
 pub mod check_deform;
+mod dataset_args;
 pub mod dataset_stats;
 pub mod doctor;
 pub mod encode_labels;

@@ -1,19 +1,14 @@
 //! `grasp show-sample`: a sample's image with its ground-truth rectangles drawn, to check the
 //! angle convention by eye: jaws red, opening axis blue, the other sides green, negatives magenta.
-use anyhow::Context;
 use grasp_core::Point;
 use grasp_dataset::draw::{draw_grasp, draw_line, draw_negative};
-use grasp_dataset::{open, test_crop, CropConfig, CropMode, DatasetFormat};
+use grasp_dataset::{test_crop, CropConfig, CropMode};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Data set layout: cornell or jacquard.
-    #[arg(long)]
-    pub format: DatasetFormat,
-    /// The data set folder.
-    #[arg(long)]
-    pub path: PathBuf,
+    #[command(flatten)]
+    pub data: super::dataset_args::DatasetArgs,
     /// Sample id (e.g. pcd0100, 0_1a9fa4c269cfcc1b738e43095496b061) or index.
     #[arg(long)]
     pub sample: String,
@@ -33,13 +28,8 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let ds = open(args.format, &args.path)?;
-    let index = ds
-        .find(&args.sample)
-        .or_else(|| args.sample.parse::<usize>().ok().filter(|&i| i < ds.len()))
-        .with_context(|| {
-            format!("no sample {:?} in {} ({} samples)", args.sample, args.path.display(), ds.len())
-        })?;
+    let ds = args.data.open()?;
+    let index = args.data.find(ds.as_ref(), &args.sample)?;
     let s = ds.get(index)?;
     let mut img = s.rgb.clone();
     if args.negatives {
@@ -51,7 +41,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         draw_grasp(&mut img, r);
     }
     if let Some(mode) = args.crop {
-        let cfg = CropConfig { mode, ..CropConfig::for_format(args.format, args.crop_size) };
+        let cfg = CropConfig { mode, ..CropConfig::for_format(args.data.format, args.crop_size) };
         let c = test_crop(&s, &cfg);
         let e = args.crop_size as f64 - 0.5;
         let corners = [(-0.5, -0.5), (e, -0.5), (e, e), (-0.5, e)]
