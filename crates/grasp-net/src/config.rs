@@ -54,7 +54,7 @@ pub struct NetConfig {
     pub deformable: bool,
     /// DCNv2 modulation mask on the deformable conv.
     pub modulated: bool,
-    /// GFAB + LFEB in each reconstruction stage (one 3x3 conv + ReLU when off).
+    /// GFAB + LFEB in each reconstruction stage (nothing in their place when off).
     pub glff: bool,
     /// Heads at S/4, S/2 and S (only the S head when off).
     pub multi_scale: bool,

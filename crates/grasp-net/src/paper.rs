@@ -10,14 +10,14 @@
 //! stage2 GFAB + LFEB at S/2 -> head (scale 1)   up2: the same
 //! stage3 GFAB + LFEB at S   -> head (scale 0)
 //! ```
-//! Convs followed by BN have no bias. Without GLFF each stage is one 3x3 conv + ReLU (`plain`);
+//! Convs followed by BN have no bias. Without GLFF a stage passes its features on unchanged;
 //! without multi-scale only stage3 has a head.
 use tch::{nn, Tensor};
 
 use crate::blocks::{Gfab, Head, Lfeb, ResBlock};
 use crate::config::NetConfig;
 use crate::deform::{ConvGeometry, DeformConfig};
-use crate::layers::{BatchNorm2d, Conv2d, ConvBn, ConvOp, ConvTranspose2d, Converter, WeightInit};
+use crate::layers::{BatchNorm2d, ConvBn, ConvOp, ConvTranspose2d, Converter, WeightInit};
 use crate::model::{GraspModel, NetOutput};
 
 /// Residual blocks after the two down-sampling convs.
@@ -25,28 +25,29 @@ pub const RES_BLOCKS: usize = 5;
 
 pub(crate) enum Fusion {
     Glff(Box<(Gfab, Lfeb)>),
-    Plain(Conv2d),
+    /// The ablation: the module removed, features pass unchanged to the head and the next stage.
+    Identity,
 }
 
 impl Fusion {
     fn forward(&self, x: &Tensor) -> Tensor {
         match self {
             Fusion::Glff(b) => b.1.forward(&b.0.forward(x)),
-            Fusion::Plain(conv) => conv.forward(x).relu(),
+            Fusion::Identity => x.shallow_clone(),
         }
     }
 
     fn macs(&self, hw: [i64; 2]) -> i64 {
         match self {
             Fusion::Glff(b) => b.0.macs(hw) + b.1.macs(hw),
-            Fusion::Plain(conv) => conv.macs(hw).1,
+            Fusion::Identity => 0,
         }
     }
 
     fn convert(&self, cv: &Converter) -> Self {
         match self {
             Fusion::Glff(b) => Fusion::Glff(Box::new((b.0.convert(cv), b.1.convert(cv)))),
-            Fusion::Plain(conv) => Fusion::Plain(conv.convert(cv)),
+            Fusion::Identity => Fusion::Identity,
         }
     }
 }
@@ -101,18 +102,12 @@ impl PaperNet {
             .enumerate()
             .map(|(i, &w)| {
                 let q = p / format!("stage{}", i + 1);
+                // The ablation removes the module (the paper's "without GLFF"); an extra conv in
+                // its place, without normalisation or skip, trained to 0% at the quick budget.
                 let fusion = if cfg.glff {
                     Fusion::Glff(Box::new((Gfab::new(&(&q / "gfab"), w), Lfeb::new(&(&q / "lfeb"), w))))
                 } else {
-                    Fusion::Plain(Conv2d::new(
-                        &(&q / "plain"),
-                        w,
-                        w,
-                        3,
-                        ConvGeometry::square(1, 1, 1),
-                        true,
-                        init,
-                    ))
+                    Fusion::Identity
                 };
                 let head = (cfg.multi_scale || i == 2).then(|| Head::new(&(&q / "head"), w, cfg.angle_bins));
                 Stage { fusion, head }

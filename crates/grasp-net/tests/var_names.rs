@@ -62,8 +62,8 @@ fn paper_net_variable_names() {
     let single = names(&NetConfig { multi_scale: false, ..cfg.clone() });
     assert!(single.iter().filter(|n| n.contains(".head.")).all(|n| n.starts_with("stage3.")));
     let no_glff = names(&NetConfig { glff: false, ..cfg });
-    assert!(no_glff.contains(&"stage2.plain.weight".to_string()));
-    assert!(!no_glff.iter().any(|n| n.contains("gfab") || n.contains("lfeb")));
+    let kept: Vec<&String> = expected.iter().filter(|n| !n.contains("gfab") && !n.contains("lfeb")).collect();
+    assert_eq!(no_glff.iter().collect::<Vec<_>>(), kept, "without GLFF only its modules go");
 }
 
 /// The official `grconvnet3.py` state-dict keys, `num_batches_tracked` aside.
