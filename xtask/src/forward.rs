@@ -5,6 +5,10 @@ pub fn run(subcommand: &str, args: &[String]) -> run::Result<()> {
     let lt = libtorch::ensure()?;
     let mut build = run::cargo(&lt);
     build.args(["build", "--release", "--quiet", "-p", "grasp-cli", "--bin", "grasp"]);
+    // Checkpoints and evaluation reports record the code that made them.
+    if let Some(version) = git_describe() {
+        build.env("GRASP_GIT_DESCRIBE", version);
+    }
     run::status(build, "cargo build --release -p grasp-cli")?;
     let bin = run::workspace_root().join("target/release/grasp");
     let mut cmd = std::process::Command::new(&bin);
@@ -16,4 +20,14 @@ pub fn run(subcommand: &str, args: &[String]) -> run::Result<()> {
     } else {
         Err(format!("grasp {subcommand} failed ({st})"))
     }
+}
+
+fn git_describe() -> Option<String> {
+    let out = std::process::Command::new("git")
+        .args(["describe", "--always", "--dirty", "--tags"])
+        .current_dir(run::workspace_root())
+        .output()
+        .ok()?;
+    let v = String::from_utf8_lossy(&out.stdout).trim().to_string();
+    (out.status.success() && !v.is_empty()).then_some(v)
 }

@@ -33,6 +33,10 @@ pub struct EvalReport {
     pub split: String,
     pub checkpoint: Option<String>,
     pub code_version: String,
+    /// The decoder's peak threshold used (blurred quality must exceed it); absent in reports
+    /// written before it was recorded.
+    #[serde(default)]
+    pub peak_threshold: Option<f32>,
 }
 
 #[derive(Clone, Debug)]
@@ -41,11 +45,18 @@ pub struct EvalOptions {
     /// Images per forward pass (1 gives the latency a robot sees).
     pub batch: usize,
     pub workers: usize,
+    /// Overrides the checkpoint's decoder threshold in [`evaluate_checkpoint`]: a peak of the
+    /// blurred quality map must exceed it. [`BEST_GUESS_THRESHOLD`] keeps the best peak of every
+    /// image however weak, so every image gets a grasp.
+    pub peak_threshold: Option<f32>,
 }
+
+/// A peak threshold below any quality a (linear-headed) network outputs.
+pub const BEST_GUESS_THRESHOLD: f32 = f32::MIN;
 
 impl Default for EvalOptions {
     fn default() -> Self {
-        Self { sweep: SweepConfig::default(), batch: 1, workers: 0 }
+        Self { sweep: SweepConfig::default(), batch: 1, workers: 0, peak_threshold: None }
     }
 }
 
@@ -98,6 +109,7 @@ pub fn evaluate(
         split: "all".into(),
         checkpoint: None,
         code_version: code_version(),
+        peak_threshold: Some(predictor.decode.threshold),
     };
     Ok(EvalOutcome { report, records: evaluator.records().to_vec() })
 }
@@ -123,6 +135,9 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> Result<(EvalOutcome, Checkpoint
     let ckpt = Checkpoint::open(&req.checkpoint)?;
     let mut predictor = Predictor::from_checkpoint(&ckpt, req.device, req.precision)?;
     predictor.set_top_n(req.top_n);
+    if let Some(t) = req.options.peak_threshold {
+        predictor.decode.threshold = t;
+    }
     let path = match (&req.path, req.dataset) {
         (Some(p), _) => p.clone(),
         (None, DatasetKind::Synthetic) => synthetic_dir_of(&ckpt)?,

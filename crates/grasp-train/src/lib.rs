@@ -57,7 +57,9 @@ pub use config::{
     AdamConfig, DataConfig, DatasetKind, DeviceKind, Preset, SplitKind, SynthSpec, TrainConfig,
 };
 pub use error::{Result, TrainError};
-pub use eval::{evaluate, evaluate_checkpoint, EvalOptions, EvalOutcome, EvalReport, EvalRequest};
+pub use eval::{
+    evaluate, evaluate_checkpoint, EvalOptions, EvalOutcome, EvalReport, EvalRequest, BEST_GUESS_THRESHOLD,
+};
 pub use export::{export, ExportInfo};
 pub use layout::RunLayout;
 pub use log::EpochRecord;

@@ -475,6 +475,7 @@ fn final_evaluation(
         sweep: SweepConfig { top_n: cfg.top_n.max(1), ..SweepConfig::default() },
         batch: 1,
         workers: cfg.workers,
+        peak_threshold: None,
     };
     let mut out = evaluate(&predictor, cfg, &data.dataset, indices, &opts)?;
     out.report.dataset = cfg.data.dataset.to_string();

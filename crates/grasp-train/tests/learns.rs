@@ -5,7 +5,10 @@ mod common;
 use grasp_metrics::SweepConfig;
 use grasp_net::Precision;
 use grasp_train::data::prepare;
-use grasp_train::{evaluate, train, Checkpoint, EvalOptions, Predictor, TrainConfig};
+use grasp_train::{
+    evaluate, evaluate_checkpoint, train, Checkpoint, DatasetKind, EvalOptions, EvalRequest, Predictor,
+    TrainConfig, BEST_GUESS_THRESHOLD,
+};
 use tch::Device;
 
 /// Success rate (Jaccard 0.25, 30 degrees, top-3) of the network in `vs` on every image of the
@@ -15,8 +18,12 @@ fn success(cfg: &TrainConfig, vs: &tch::nn::VarStore) -> f64 {
     let mut p = Predictor::from_training(vs, cfg, Device::Cpu, Precision::Fp32).unwrap();
     p.set_top_n(3);
     let n = grasp_dataset::Dataset::len(data.dataset.as_ref());
-    let opts =
-        EvalOptions { sweep: SweepConfig { top_n: 3, ..SweepConfig::default() }, batch: 8, workers: 1 };
+    let opts = EvalOptions {
+        sweep: SweepConfig { top_n: 3, ..SweepConfig::default() },
+        batch: 8,
+        workers: 1,
+        ..EvalOptions::default()
+    };
     evaluate(&p, cfg, &data.dataset, (0..n).collect(), &opts).unwrap().report.summary.success_rate
 }
 
@@ -51,6 +58,9 @@ fn short_training_beats_the_untrained_network_in_fp32_and_bf16() {
             log.last().unwrap().train_loss < 0.7 * log[0].train_loss,
             "{name}: the loss did not fall: {log:?}"
         );
+        if precision == Precision::Fp32 {
+            peak_threshold_override_decides_which_images_get_a_grasp(&out.last_checkpoint, &cfg);
+        }
         let ck = Checkpoint::open(&out.last_checkpoint).unwrap();
         let (vs, _) = ck.load_model(Device::Cpu).unwrap();
         rates.push((name, success(&cfg, &vs)));
@@ -62,4 +72,26 @@ fn short_training_beats_the_untrained_network_in_fp32_and_bf16() {
             "{name}: success {rate:.3} after training, {untrained:.3} untrained (all: {rates:?})"
         );
     }
+}
+
+fn peak_threshold_override_decides_which_images_get_a_grasp(checkpoint: &std::path::Path, cfg: &TrainConfig) {
+    let eval = |threshold: f32| {
+        let req = EvalRequest {
+            checkpoint: checkpoint.to_path_buf(),
+            dataset: DatasetKind::Synthetic,
+            path: cfg.data.path.clone(),
+            split: None,
+            top_n: 1,
+            precision: Precision::Fp32,
+            device: Device::Cpu,
+            options: EvalOptions { peak_threshold: Some(threshold), workers: 1, ..EvalOptions::default() },
+        };
+        evaluate_checkpoint(&req).unwrap().0.report
+    };
+    let every = eval(BEST_GUESS_THRESHOLD);
+    assert_eq!(every.summary.images_without_predictions, 0, "{every:?}");
+    assert_eq!(every.peak_threshold, Some(BEST_GUESS_THRESHOLD));
+    let none = eval(f32::MAX);
+    assert_eq!(none.summary.images_without_predictions, none.summary.images, "{none:?}");
+    assert_eq!(none.summary.success_rate, 0.0);
 }

@@ -22,6 +22,10 @@ pub struct Args {
     pub split: Option<SplitKind>,
     #[arg(long, default_value_t = 1)]
     pub top_n: usize,
+    /// Decoder peak threshold (blurred quality must exceed it; default the checkpoint's, 0.2 as
+    /// GR-ConvNet's evaluation). `best-guess`: the best peak of every image, however weak.
+    #[arg(long, value_name = "Q|best-guess")]
+    pub peak_threshold: Option<PeakThreshold>,
     #[arg(long, default_value = "fp32")]
     pub precision: Precision,
     #[arg(long, default_value = "cpu")]
@@ -40,6 +44,22 @@ pub struct Args {
     pub json: bool,
 }
 
+#[derive(Clone, Copy, Debug)]
+pub struct PeakThreshold(f32);
+
+impl std::str::FromStr for PeakThreshold {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        if s == "best-guess" {
+            return Ok(Self(grasp_train::BEST_GUESS_THRESHOLD));
+        }
+        match s.parse::<f32>() {
+            Ok(q) if q.is_finite() => Ok(Self(q)),
+            _ => Err(format!("expected a number or best-guess, got {s:?}")),
+        }
+    }
+}
+
 pub fn run(a: Args) -> Result<()> {
     if let Some(t) = a.threads {
         tch::set_num_threads(t.max(1) as i32);
@@ -52,7 +72,11 @@ pub fn run(a: Args) -> Result<()> {
         top_n: a.top_n.max(1),
         precision: a.precision,
         device: a.device.device()?,
-        options: EvalOptions { batch: a.batch.max(1), ..EvalOptions::default() },
+        options: EvalOptions {
+            batch: a.batch.max(1),
+            peak_threshold: a.peak_threshold.map(|t| t.0),
+            ..EvalOptions::default()
+        },
     };
     let (out, ckpt) = grasp_train::evaluate_checkpoint(&req)
         .with_context(|| format!("evaluating {}", a.checkpoint.display()))?;

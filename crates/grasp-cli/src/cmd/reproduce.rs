@@ -9,7 +9,8 @@ mod report;
 mod stats;
 
 use anyhow::Context;
-use grasp_train::{DeviceKind, TrainConfig};
+use grasp_net::Precision;
+use grasp_train::{DeviceKind, EvalOptions, EvalReport, EvalRequest, TrainConfig};
 use matrix::{Budget, RunResult, RunSpec};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -110,9 +111,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 fn run_one(spec: &RunSpec, cfg: &TrainConfig) -> anyhow::Result<RunResult> {
     let result_path = cfg.out.join("result.json");
     let fingerprint = matrix::fingerprint(cfg);
-    if let Some(done) = read_result(&result_path) {
+    if let Some(mut done) = read_result(&result_path) {
         if done.fingerprint == fingerprint {
             eprintln!("  reusing {}", result_path.display());
+            if done.best_guess.is_none() {
+                done.best_guess = Some(best_guess(cfg, &done.eval)?);
+                write_atomic(&result_path, &serde_json::to_vec_pretty(&done)?)?;
+            }
             return Ok(done);
         }
     }
@@ -130,12 +135,42 @@ fn run_one(spec: &RunSpec, cfg: &TrainConfig) -> anyhow::Result<RunResult> {
         variant: spec.variant,
         seed: spec.seed,
         fingerprint,
+        best_guess: Some(best_guess(cfg, &eval)?),
         eval,
         train_wall_s: outcome.wall_s,
         epochs: outcome.epochs_completed,
     };
     write_atomic(&result_path, &serde_json::to_vec_pretty(&result)?)?;
     Ok(result)
+}
+
+/// The run's best checkpoint on its test images, every image's best peak kept.
+fn best_guess(cfg: &TrainConfig, eval: &EvalReport) -> anyhow::Result<EvalReport> {
+    let checkpoint = grasp_train::RunLayout::new(&cfg.out).best();
+    let req = EvalRequest {
+        checkpoint: checkpoint.clone(),
+        dataset: cfg.data.dataset,
+        path: cfg.data.path.clone(),
+        split: Some(cfg.data.split),
+        top_n: cfg.top_n.max(1),
+        precision: Precision::Fp32,
+        device: cfg.device.device()?,
+        options: EvalOptions {
+            peak_threshold: Some(grasp_train::BEST_GUESS_THRESHOLD),
+            ..EvalOptions::default()
+        },
+    };
+    let (out, _) = grasp_train::evaluate_checkpoint(&req)
+        .with_context(|| format!("evaluating {} (best guess)", checkpoint.display()))?;
+    // Same checkpoint, same held-apart images: only the decoder's threshold differs.
+    anyhow::ensure!(
+        out.report.summary.images == eval.summary.images,
+        "{}: the best-guess evaluation saw {} images, the test evaluation {}",
+        checkpoint.display(),
+        out.report.summary.images,
+        eval.summary.images
+    );
+    Ok(out.report)
 }
 
 fn read_result(path: &Path) -> Option<RunResult> {

@@ -102,7 +102,12 @@ pub struct RunResult {
     pub seed: u64,
     /// The configuration it was trained with, so a changed budget is trained again.
     pub fingerprint: String,
+    /// The test evaluation with the decoder of training (peak threshold 0.2, as GR-ConvNet's).
     pub eval: EvalReport,
+    /// The same checkpoint and images with the best peak of every image taken however weak, so
+    /// that a net whose quality map is still faint is judged on where it points.
+    #[serde(default)]
+    pub best_guess: Option<EvalReport>,
     pub train_wall_s: f64,
     pub epochs: usize,
 }

@@ -1,6 +1,6 @@
 //! `docs/results/README.md` and its plots, from the runs' results.
 use super::matrix::{Budget, RunResult, Variant, DATASETS};
-use super::stats::{self, compare, Spread, Verdict, ANGLE_KEYS, JACCARD_KEYS};
+use super::stats::{self, compare, Decoder, Spread, Verdict, ANGLE_KEYS, JACCARD_KEYS};
 use anyhow::Context as _;
 use grasp_train::{plots, DatasetKind, DeviceKind};
 use std::collections::BTreeMap;
@@ -57,48 +57,69 @@ fn on_dataset(results: &[RunResult], d: DatasetKind) -> Vec<&RunResult> {
     results.iter().filter(|r| r.dataset == d).collect()
 }
 
-fn table(out: &mut String, results: &[RunResult], d: DatasetKind) {
+fn table(out: &mut String, results: &[RunResult], d: DatasetKind, dec: Decoder) {
     let head: Vec<String> = JACCARD_KEYS
         .iter()
         .map(|k| format!("J > {k}"))
         .chain(ANGLE_KEYS.iter().map(|k| format!("θ < {k}°")))
         .collect();
-    let _ = writeln!(out, "| configuration | {} | centre on object | ms / image |", head.join(" | "));
-    let _ = writeln!(out, "|---|{}---|---|", "---|".repeat(head.len()));
+    let _ = writeln!(
+        out,
+        "| configuration | {} | centre on object | no grasp found | ms / image |",
+        head.join(" | ")
+    );
+    let _ = writeln!(out, "|---|{}---|---|---|", "---|".repeat(head.len()));
     for v in Variant::ALL {
         let mut cells: Vec<String> =
-            JACCARD_KEYS.iter().map(|k| pct(stats::metric(results, d, v, stats::jaccard(k)))).collect();
-        cells.extend(ANGLE_KEYS.iter().map(|k| pct(stats::metric(results, d, v, stats::angle(k)))));
-        cells.push(pct(stats::metric(results, d, v, |r| r.eval.summary.center_on_object_rate)));
-        let ms = stats::metric(results, d, v, |r| Some(r.eval.ms_per_image));
+            JACCARD_KEYS.iter().map(|k| pct(stats::metric(results, d, v, stats::jaccard(dec, k)))).collect();
+        cells.extend(ANGLE_KEYS.iter().map(|k| pct(stats::metric(results, d, v, stats::angle(dec, k)))));
+        cells.push(pct(stats::metric(results, d, v, |r| {
+            dec.report(r).and_then(|e| e.summary.center_on_object_rate)
+        })));
+        cells.push(pct(stats::metric(results, d, v, stats::no_grasp(dec))));
+        let ms = stats::metric(results, d, v, |r| dec.report(r).map(|e| e.ms_per_image));
         cells.push(ms.map_or("–".into(), |s| format!("{:.1}", s.mean)));
         let _ = writeln!(out, "| `{}` | {} |", v.name(), cells.join(" | "));
     }
 }
 
-fn mean_sweep(results: &[RunResult], d: DatasetKind, v: Variant, jaccard: bool) -> BTreeMap<String, f64> {
+fn mean_sweep(
+    results: &[RunResult],
+    d: DatasetKind,
+    v: Variant,
+    dec: Decoder,
+    jaccard: bool,
+) -> BTreeMap<String, f64> {
     let keys: &[&'static str] = if jaccard { &JACCARD_KEYS } else { &ANGLE_KEYS };
     keys.iter()
         .filter_map(|&k| {
             let pick = if jaccard {
-                stats::metric(results, d, v, stats::jaccard(k))
+                stats::metric(results, d, v, stats::jaccard(dec, k))
             } else {
-                stats::metric(results, d, v, stats::angle(k))
+                stats::metric(results, d, v, stats::angle(dec, k))
             };
             pick.map(|s| (k.to_string(), s.mean))
         })
         .collect()
 }
 
-fn plots_for(dir: &Path, results: &[RunResult], d: DatasetKind) -> anyhow::Result<Vec<PathBuf>> {
+fn plots_for(
+    dir: &Path,
+    results: &[RunResult],
+    d: DatasetKind,
+    dec: Decoder,
+) -> anyhow::Result<Vec<PathBuf>> {
     let labels = [Variant::Paper, Variant::BinaryLabels, Variant::Gauss2dLabels, Variant::GrConvNet];
     let series = |jac: bool| -> Vec<(String, BTreeMap<String, f64>)> {
-        labels.iter().map(|&v| (v.name().to_string(), mean_sweep(results, d, v, jac))).collect()
+        labels.iter().map(|&v| (v.name().to_string(), mean_sweep(results, d, v, dec, jac))).collect()
     };
     let (js, as_) = (series(true), series(false));
     let jr: Vec<(String, &BTreeMap<String, f64>)> = js.iter().map(|(n, m)| (n.clone(), m)).collect();
     let ar: Vec<(String, &BTreeMap<String, f64>)> = as_.iter().map(|(n, m)| (n.clone(), m)).collect();
-    let name = d.name();
+    let name = match dec {
+        Decoder::Default => d.name().to_string(),
+        Decoder::BestGuess => format!("{}_best_guess", d.name()),
+    };
     let jp = dir.join(format!("{name}_jaccard_sweep.png"));
     let ap = dir.join(format!("{name}_angle_sweep.png"));
     let bp = dir.join(format!("{name}_ablation.png"));
@@ -107,11 +128,12 @@ fn plots_for(dir: &Path, results: &[RunResult], d: DatasetKind) -> anyhow::Resul
     let bars: Vec<(String, f64, Option<f64>)> = Variant::ALL
         .iter()
         .filter_map(|&v| {
-            stats::metric(results, d, v, |r| Some(r.eval.summary.success_rate))
+            stats::metric(results, d, v, stats::success(dec))
                 .map(|s| (v.name().to_string(), s.mean, Some(s.std)))
         })
         .collect();
-    plots::bar_plot(&bp, &format!("{name}: success at J > 0.25, θ < 30° (mean ± std over seeds)"), &bars)?;
+    let title = format!("{}, {}: success at J > 0.25, θ < 30° (mean ± std)", d.name(), dec.describe());
+    plots::bar_plot(&bp, &title, &bars)?;
     Ok(vec![jp, ap, bp])
 }
 
@@ -161,58 +183,100 @@ fn verdict(vs: &[Verdict]) -> &'static str {
     }
 }
 
+/// One claim's verdict on each data set, and the sentence that sums them up.
+fn summary(per_dataset: &[(DatasetKind, &'static str)]) -> String {
+    let mut by_verdict: BTreeMap<&str, Vec<String>> = BTreeMap::new();
+    for (d, v) in per_dataset {
+        by_verdict.entry(v).or_default().push(d.to_string());
+    }
+    let parts: Vec<String> = by_verdict.iter().map(|(v, ds)| format!("{v} on {}", ds.join(", "))).collect();
+    format!("**{}**", parts.join("; "))
+}
+
+type Pick = Box<dyn Fn(&RunResult) -> Option<f64>>;
+
+/// One comparison of a claim: `paper` against `other` at one metric, under a given decoder.
+struct Comparison {
+    other: Variant,
+    label: &'static str,
+    pick: fn(Decoder) -> Pick,
+}
+
+fn at_default(dec: Decoder) -> Pick {
+    Box::new(stats::success(dec))
+}
+fn at_j45(dec: Decoder) -> Pick {
+    Box::new(stats::jaccard(dec, "0.45"))
+}
+fn at_a10(dec: Decoder) -> Pick {
+    Box::new(stats::angle(dec, "10"))
+}
+fn keep_j(dec: Decoder) -> Pick {
+    Box::new(stats::retention(dec, stats::Sweep::Jaccard, "0.45"))
+}
+fn keep_a(dec: Decoder) -> Pick {
+    Box::new(stats::retention(dec, stats::Sweep::Angle, "10"))
+}
+
+/// Every data set's comparisons under both decoders, their verdicts, and the summing-up lines.
+fn claim(out: &mut String, results: &[RunResult], comparisons: &[Comparison]) {
+    let decoders = [Decoder::Default, Decoder::BestGuess];
+    let mut verdicts: Vec<Vec<(DatasetKind, &'static str)>> = vec![Vec::new(); decoders.len()];
+    for d in DATASETS {
+        let _ = writeln!(out, "- **{d}**:");
+        for (k, dec) in decoders.into_iter().enumerate() {
+            let _ = writeln!(out, "  - {}:", dec.describe());
+            let mut vs = Vec::new();
+            for c in comparisons {
+                let pick = (c.pick)(dec);
+                if let Some((v, line)) = cmp_line(results, d, Variant::Paper, c.other, c.label, &*pick) {
+                    vs.push(v);
+                    let _ = writeln!(out, "    - {line}");
+                }
+            }
+            let _ = writeln!(out, "    - verdict: **{}**", verdict(&vs));
+            verdicts[k].push((d, verdict(&vs)));
+        }
+    }
+    let _ = writeln!(out);
+    for (dec, vs) in decoders.iter().zip(&verdicts) {
+        let _ = writeln!(out, "- In short, {}: {}.", dec.describe(), summary(vs));
+    }
+}
+
 fn claims(out: &mut String, results: &[RunResult]) {
-    let strict_j = stats::jaccard("0.45");
-    let strict_a = stats::angle("10");
-    let default = |r: &RunResult| Some(r.eval.summary.success_rate);
+    use Variant::*;
     let _ = writeln!(out, "## The claims\n");
-    let _ = writeln!(out, "A difference counts only when the two means differ by more than the sum of their standard deviations over seeds.\n");
+    let _ = writeln!(out, "A difference counts only when the two means differ by more than the sum of their standard deviations over seeds. A claim is *reproduced* on a data set when every comparison listed goes its way by more than the spread, *not reproduced* when one goes the other way by more than the spread, *partly reproduced* when some go its way and the rest are within the spread. Each comparison is made twice: with the decoder of training (a peak must exceed 0.2, as in GR-ConvNet's evaluation, so a net whose quality map is still faint finds no grasp; the column *no grasp found* counts those images) and with every image's best peak (where the net points, however faint).\n");
 
     let _ =
         writeln!(out, "### 1. Gaussian-guided labels keep accuracy as the thresholds tighten (fig. 9, 10)\n");
-    for d in DATASETS {
-        let mut vs = Vec::new();
-        let _ = writeln!(out, "- **{d}**:");
-        for other in [Variant::BinaryLabels, Variant::Gauss2dLabels] {
-            for (label, pick) in
-                [("J > 0.45", &strict_j as &dyn Fn(&RunResult) -> Option<f64>), ("θ < 10°", &strict_a)]
-            {
-                if let Some((v, line)) = cmp_line(results, d, Variant::Paper, other, label, pick) {
-                    vs.push(v);
-                    let _ = writeln!(out, "  - {line}");
-                }
-            }
-        }
-        let _ = writeln!(out, "  - verdict: **{}**", verdict(&vs));
+    let _ = writeln!(out, "Compared: the paper net with its labels (`paper`) against the same net with binary and with 2-D Gaussian labels, at the strictest thresholds of the sweeps, and by *retention*: the share of the successes at J > 0.25 (θ < 30°) still counted at J > 0.45 (θ < 10°).\n");
+    let mut labels = Vec::new();
+    for other in [BinaryLabels, Gauss2dLabels] {
+        labels.push(Comparison { other, label: "J > 0.45", pick: at_j45 });
+        labels.push(Comparison { other, label: "θ < 10°", pick: at_a10 });
+        labels.push(Comparison { other, label: "retention J 0.25 → 0.45", pick: keep_j });
+        labels.push(Comparison { other, label: "retention θ 30° → 10°", pick: keep_a });
     }
+    claim(out, results, &labels);
 
     let _ = writeln!(out, "\n### 2. Each module adds accuracy (fig. 11)\n");
-    for d in DATASETS {
-        let mut vs = Vec::new();
-        let _ = writeln!(out, "- **{d}** (J > 0.25, θ < 30°):");
-        for other in [Variant::NoDcn, Variant::NoGlff, Variant::SingleScale, Variant::BinaryLabels] {
-            if let Some((v, line)) = cmp_line(results, d, Variant::Paper, other, "success", &default) {
-                vs.push(v);
-                let _ = writeln!(out, "  - {line}");
-            }
-        }
-        let _ = writeln!(out, "  - verdict: **{}**", verdict(&vs));
-    }
+    let _ = writeln!(out, "Compared: the paper net against itself with one part removed or replaced, at the default J > 0.25, θ < 30°.\n");
+    let modules: Vec<Comparison> = [NoDcn, NoGlff, SingleScale, BinaryLabels]
+        .into_iter()
+        .map(|other| Comparison { other, label: "success", pick: at_default })
+        .collect();
+    claim(out, results, &modules);
 
     let _ = writeln!(out, "\n### 3. The paper net beats GR-ConvNet\n");
-    for d in DATASETS {
-        let mut vs = Vec::new();
-        let _ = writeln!(out, "- **{d}**:");
-        for (label, pick) in
-            [("J > 0.25", &default as &dyn Fn(&RunResult) -> Option<f64>), ("J > 0.45", &strict_j)]
-        {
-            if let Some((v, line)) = cmp_line(results, d, Variant::Paper, Variant::GrConvNet, label, pick) {
-                vs.push(v);
-                let _ = writeln!(out, "  - {line}");
-            }
-        }
-        let _ = writeln!(out, "  - verdict: **{}**", verdict(&vs));
-    }
+    let _ = writeln!(out, "Compared: `paper` against GR-ConvNet3 of the same width, trained on the same data for the same epochs.\n");
+    let baseline = [
+        Comparison { other: GrConvNet, label: "J > 0.25", pick: at_default },
+        Comparison { other: GrConvNet, label: "J > 0.45", pick: at_j45 },
+        Comparison { other: GrConvNet, label: "θ < 10°", pick: at_a10 },
+    ];
+    claim(out, results, &baseline);
 }
 
 pub fn write(dir: &Path, results: &[RunResult], ctx: &Context) -> anyhow::Result<PathBuf> {
@@ -233,8 +297,10 @@ pub fn write(dir: &Path, results: &[RunResult], ctx: &Context) -> anyhow::Result
     );
     let _ = writeln!(
         out,
-        "- wall time of this invocation: {:.1} min (runs reused from an earlier invocation take no time)",
-        ctx.wall_s / 60.0
+        "- wall time of this invocation: {:.1} min (runs reused from an earlier invocation take no time); training and evaluating the {} runs took {:.1} min in all",
+        ctx.wall_s / 60.0,
+        results.len(),
+        results.iter().map(|r| r.train_wall_s).sum::<f64>() / 60.0
     );
     let _ = writeln!(out, "- seeds per configuration: {} (seed 0 .. {}); the split, data and schedule are the same for every seed and configuration of a data set", ctx.seeds, ctx.seeds - 1);
     let budget = match ctx.budget {
@@ -276,12 +342,16 @@ pub fn write(dir: &Path, results: &[RunResult], ctx: &Context) -> anyhow::Result
             continue;
         }
         let _ = writeln!(out, "\n## {d}\n");
-        table(&mut out, results, d);
-        let files = plots_for(dir, results, d)?;
-        let _ = writeln!(out);
-        for f in files {
-            let name = f.file_name().and_then(|n| n.to_str()).unwrap_or_default();
-            let _ = writeln!(out, "![{name}]({name})");
+        for dec in [Decoder::Default, Decoder::BestGuess] {
+            let _ = writeln!(out, "### {}\n", dec.describe());
+            table(&mut out, results, d, dec);
+            let files = plots_for(dir, results, d, dec)?;
+            let _ = writeln!(out);
+            for f in files {
+                let name = f.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+                let _ = writeln!(out, "![{name}]({name})");
+            }
+            let _ = writeln!(out);
         }
     }
     let _ = writeln!(out);

@@ -1,6 +1,6 @@
 //! Mean and spread over seeds, and whether a difference is larger than the spread.
 use super::matrix::{RunResult, Variant};
-use grasp_train::DatasetKind;
+use grasp_train::{DatasetKind, EvalReport};
 
 pub const JACCARD_KEYS: [&str; 5] = ["0.25", "0.30", "0.35", "0.40", "0.45"];
 pub const ANGLE_KEYS: [&str; 5] = ["30", "25", "20", "15", "10"];
@@ -64,12 +64,83 @@ pub fn metric(
     Spread::of(&v)
 }
 
-pub fn jaccard(key: &'static str) -> impl Fn(&RunResult) -> Option<f64> {
-    move |r| r.eval.summary.jaccard_sweep.get(key).copied()
+/// Which evaluation of a run: the decoder of training, or every image's best peak.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Decoder {
+    /// Peaks must exceed 0.2, as in GR-ConvNet's evaluation: a faint map gives no grasp.
+    Default,
+    /// The best peak of every image, however weak.
+    BestGuess,
 }
 
-pub fn angle(key: &'static str) -> impl Fn(&RunResult) -> Option<f64> {
-    move |r| r.eval.summary.angle_sweep.get(key).copied()
+impl Decoder {
+    pub fn report(self, r: &RunResult) -> Option<&EvalReport> {
+        match self {
+            Decoder::Default => Some(&r.eval),
+            Decoder::BestGuess => r.best_guess.as_ref(),
+        }
+    }
+
+    pub fn describe(self) -> &'static str {
+        match self {
+            Decoder::Default => "default decoder (peak threshold 0.2)",
+            Decoder::BestGuess => "best guess (every image's best peak)",
+        }
+    }
+}
+
+pub fn success(dec: Decoder) -> impl Fn(&RunResult) -> Option<f64> {
+    move |r| dec.report(r).map(|e| e.summary.success_rate)
+}
+
+pub fn jaccard(dec: Decoder, key: &'static str) -> impl Fn(&RunResult) -> Option<f64> {
+    move |r| dec.report(r)?.summary.jaccard_sweep.get(key).copied()
+}
+
+pub fn angle(dec: Decoder, key: &'static str) -> impl Fn(&RunResult) -> Option<f64> {
+    move |r| dec.report(r)?.summary.angle_sweep.get(key).copied()
+}
+
+/// The share of the test images for which the decoder returned no grasp.
+pub fn no_grasp(dec: Decoder) -> impl Fn(&RunResult) -> Option<f64> {
+    move |r| {
+        let s = &dec.report(r)?.summary;
+        (s.images > 0).then(|| s.images_without_predictions as f64 / s.images as f64)
+    }
+}
+
+/// The share of the default-threshold successes still counted at a stricter threshold of a sweep
+/// (`jaccard_sweep` or `angle_sweep`): 1.0 when tightening loses nothing.
+pub fn retention(dec: Decoder, sweep: Sweep, strict: &'static str) -> impl Fn(&RunResult) -> Option<f64> {
+    move |r| {
+        let s = &dec.report(r)?.summary;
+        let map = match sweep {
+            Sweep::Jaccard => &s.jaccard_sweep,
+            Sweep::Angle => &s.angle_sweep,
+        };
+        share_kept(map, sweep.loosest(), strict)
+    }
+}
+
+/// `map[strict] / map[loose]`; none when nothing succeeded at `loose` (nothing to keep).
+fn share_kept(map: &std::collections::BTreeMap<String, f64>, loose: &str, strict: &str) -> Option<f64> {
+    let loose = *map.get(loose)?;
+    (loose > 0.0).then(|| map.get(strict).map(|t| t / loose)).flatten()
+}
+
+#[derive(Clone, Copy, Debug)]
+pub enum Sweep {
+    Jaccard,
+    Angle,
+}
+
+impl Sweep {
+    fn loosest(self) -> &'static str {
+        match self {
+            Sweep::Jaccard => JACCARD_KEYS[0],
+            Sweep::Angle => ANGLE_KEYS[0],
+        }
+    }
 }
 
 #[cfg(test)]
@@ -95,5 +166,16 @@ mod tests {
         let c = Spread::of(&[0.50, 0.52, 0.54]).unwrap();
         assert_eq!(compare(&a, &c), Verdict::Higher);
         assert_eq!(compare(&c, &a), Verdict::Lower);
+    }
+
+    #[test]
+    fn share_kept_is_the_strict_rate_over_the_loose_one() {
+        let map: std::collections::BTreeMap<String, f64> =
+            [("0.25", 0.5), ("0.45", 0.2)].into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+        assert_relative_eq!(share_kept(&map, "0.25", "0.45").unwrap(), 0.4, epsilon = 1e-12);
+        assert_eq!(share_kept(&map, "0.25", "0.30"), None);
+        let none: std::collections::BTreeMap<String, f64> =
+            [("0.25", 0.0), ("0.45", 0.0)].into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+        assert_eq!(share_kept(&none, "0.25", "0.45"), None);
     }
 }
