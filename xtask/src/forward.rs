@@ -13,6 +13,10 @@ pub fn run(subcommand: &str, args: &[String]) -> run::Result<()> {
     let bin = run::workspace_root().join("target/release/grasp");
     let mut cmd = std::process::Command::new(&bin);
     cmd.arg(subcommand).args(args).current_dir(run::workspace_root());
+    // Reports quote the command a user typed, not the binary it forwarded to.
+    let typed: Vec<&str> =
+        ["cargo", "xtask", subcommand].into_iter().chain(args.iter().map(String::as_str)).collect();
+    cmd.env("GRASP_INVOKED_AS", typed.join(" "));
     // The binary finds libtorch through its rpath; no LD_LIBRARY_PATH is set on purpose.
     let st = cmd.status().map_err(|e| format!("cannot start {}: {e}", bin.display()))?;
     if st.success() {

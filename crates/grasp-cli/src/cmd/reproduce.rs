@@ -96,7 +96,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         results.push(run_one(spec, &cfg)?);
     }
     let ctx = report::Context {
-        command: std::env::args().collect::<Vec<_>>().join(" "),
+        command: std::env::var("GRASP_INVOKED_AS")
+            .unwrap_or_else(|_| std::env::args().collect::<Vec<_>>().join(" ")),
         budget: args.budget,
         device: args.device,
         wall_s: started.elapsed().as_secs_f64(),

@@ -219,11 +219,17 @@ fn keep_a(dec: Decoder) -> Pick {
 }
 
 /// Every data set's comparisons under both decoders, their verdicts, and the summing-up lines.
+/// Below this many test images one image moves a rate by more than 5 points: the spread rule
+/// still runs, but a verdict from so few images is not called.
+const MIN_TEST_IMAGES: usize = 20;
+const TOO_FEW: &str = "not measurable here (fewer than 20 test images)";
+
 fn claim(out: &mut String, results: &[RunResult], comparisons: &[Comparison]) {
     let decoders = [Decoder::Default, Decoder::BestGuess];
     let mut verdicts: Vec<Vec<(DatasetKind, &'static str)>> = vec![Vec::new(); decoders.len()];
     for d in DATASETS {
-        let _ = writeln!(out, "- **{d}**:");
+        let Some(images) = on_dataset(results, d).first().map(|r| r.eval.summary.images) else { continue };
+        let _ = writeln!(out, "- **{d}** ({images} test images):");
         for (k, dec) in decoders.into_iter().enumerate() {
             let _ = writeln!(out, "  - {}:", dec.describe());
             let mut vs = Vec::new();
@@ -234,8 +240,18 @@ fn claim(out: &mut String, results: &[RunResult], comparisons: &[Comparison]) {
                     let _ = writeln!(out, "    - {line}");
                 }
             }
-            let _ = writeln!(out, "    - verdict: **{}**", verdict(&vs));
-            verdicts[k].push((d, verdict(&vs)));
+            if images < MIN_TEST_IMAGES {
+                let step = 100.0 / images.max(1) as f64;
+                let _ = writeln!(
+                    out,
+                    "    - verdict: **{TOO_FEW}**: one image is {step:.1} points; by the spread rule alone: {}",
+                    verdict(&vs)
+                );
+                verdicts[k].push((d, TOO_FEW));
+            } else {
+                let _ = writeln!(out, "    - verdict: **{}**", verdict(&vs));
+                verdicts[k].push((d, verdict(&vs)));
+            }
         }
     }
     let _ = writeln!(out);
