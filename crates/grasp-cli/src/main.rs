@@ -22,6 +22,8 @@ enum Command {
     Doctor(cmd::doctor::Args),
     /// Count images, grasps and objects of a Cornell or Jacquard folder.
     DatasetStats(cmd::dataset_stats::Args),
+    /// Distributions of a data set's scenes and grasps beside the synthetic generator's.
+    SceneStats(cmd::scene_stats::Args),
     /// Write a synthetic table-top data set in the Cornell layout.
     Synth(cmd::synth::Args),
     /// Draw a sample's ground-truth rectangles on its image.
@@ -57,6 +59,7 @@ fn main() -> anyhow::Result<()> {
     match cli.command {
         Command::Doctor(a) => cmd::doctor::run(a),
         Command::DatasetStats(a) => cmd::dataset_stats::run(a),
+        Command::SceneStats(a) => cmd::scene_stats::run(a),
         Command::Synth(a) => cmd::synth::run(a),
         Command::ShowSample(a) => cmd::show_sample::run(a),
         Command::EncodeLabels(a) => cmd::encode_labels::run(a),

@@ -72,6 +72,34 @@ impl AugmentConfig {
         }
     }
 
+    /// Any angle, flips and shifts, but the test-time scale kept within 15 %: for data sets that
+    /// are large enough not to need zoom (synthetic scenes), where a 2x zoom range makes the net
+    /// learn scales it never sees at test time.
+    pub fn mild() -> Self {
+        Self {
+            rotation: Rotation::Any { max_rad: PI },
+            zoom_min: 0.85,
+            zoom_max: 1.0,
+            translation_frac: 0.1,
+            hflip_prob: 0.5,
+        }
+    }
+
+    /// The named settings: `paper`, `anchors`, `strong`, `mild` or `none`.
+    pub const NAMES: [&'static str; 5] = ["paper", "anchors", "strong", "mild", "none"];
+
+    /// The settings called `name` (one of [`Self::NAMES`]).
+    pub fn named(name: &str) -> Option<Self> {
+        match name.to_ascii_lowercase().as_str() {
+            "paper" => Some(Self::paper()),
+            "anchors" => Some(Self::anchors()),
+            "strong" => Some(Self::strong()),
+            "mild" => Some(Self::mild()),
+            "none" => Some(Self::none()),
+            _ => None,
+        }
+    }
+
     pub fn none() -> Self {
         Self {
             rotation: Rotation::None,

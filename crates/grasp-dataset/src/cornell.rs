@@ -15,7 +15,8 @@ pub struct CornellOptions {
     /// so later loads read the TIFF.
     pub write_depth_tiff: bool,
     /// Image-to-object map: lines `<image> <object> [anything]`, `<image>` as `pcd0100`, `0100`
-    /// or `100`. When `None`, `ROOT/objects.txt` or `ROOT/z.txt` is used if present.
+    /// or `100`; or JSON, `{"objects": {"pcd0100": "stapler", ...}}` (or the inner map alone).
+    /// When `None`, `ROOT/objects.txt`, `ROOT/z.txt` or `ROOT/objects.json` is used if present.
     pub object_map: Option<PathBuf>,
 }
 
@@ -70,10 +71,9 @@ impl CornellDataset {
             return Err(DatasetError::Empty { path: root.to_path_buf(), format: "Cornell", layout: LAYOUT });
         }
         entries.sort_by(|a, b| a.id.cmp(&b.id));
-        let map_path = options
-            .object_map
-            .clone()
-            .or_else(|| ["objects.txt", "z.txt"].iter().map(|n| root.join(n)).find(|p| p.is_file()));
+        let map_path = options.object_map.clone().or_else(|| {
+            ["objects.txt", "z.txt", "objects.json"].iter().map(|n| root.join(n)).find(|p| p.is_file())
+        });
         let objects_known = match map_path {
             Some(p) => {
                 let map = parse_object_map(&read_bytes(&p, "object map")?, &p)?;
@@ -229,7 +229,32 @@ fn image_number(token: &str) -> String {
     }
 }
 
+fn parse_json_object_map(bytes: &[u8], path: &Path) -> Result<HashMap<String, String>, DatasetError> {
+    let bad = |line: usize, text: String| DatasetError::MalformedLine {
+        path: path.to_path_buf(),
+        line,
+        text,
+        expected: "a JSON object {\"objects\": {\"pcd0100\": \"object name\", ...}}",
+    };
+    let doc: serde_json::Value = serde_json::from_slice(bytes).map_err(|e| bad(e.line(), e.to_string()))?;
+    let inner = doc.get("objects").unwrap_or(&doc);
+    let obj = inner.as_object().ok_or_else(|| bad(1, "not a JSON object".into()))?;
+    let mut map = HashMap::new();
+    for (image, v) in obj {
+        let name = v.as_str().ok_or_else(|| bad(1, format!("{image}: {v} is not a string")))?;
+        let digits = image.strip_prefix("pcd").unwrap_or(image);
+        if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+            return Err(bad(1, format!("{image:?} is not an image number like pcd0100")));
+        }
+        map.insert(image_number(image), name.to_string());
+    }
+    Ok(map)
+}
+
 fn parse_object_map(bytes: &[u8], path: &Path) -> Result<HashMap<String, String>, DatasetError> {
+    if bytes.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{') {
+        return parse_json_object_map(bytes, path);
+    }
     let mut map = HashMap::new();
     for (i, raw) in bytes.split(|&b| b == b'\n').enumerate() {
         let text = String::from_utf8_lossy(raw);

@@ -22,6 +22,7 @@ pub mod labels;
 mod loader;
 pub mod pcd;
 mod sample;
+pub mod scene_stats;
 pub mod split;
 mod stats;
 pub mod synth;

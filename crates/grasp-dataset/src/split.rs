@@ -58,3 +58,46 @@ pub fn object_wise(ds: &dyn Dataset, train_fraction: f64, seed: u64) -> (Vec<usi
     };
     (collect(&objects[..k]), collect(&objects[k..]))
 }
+
+/// Fold `fold` of `folds` for cross-validation: `(train, test)`, every image in exactly one
+/// test fold over all `folds`. With `by_object` and known object ids, whole objects are dealt to
+/// the folds (objects shuffled with `seed`, then dealt in turn, largest first, to the fold with
+/// the fewest images so far), so a model is never tested on an object it has seen; otherwise
+/// images are shuffled with `seed` and dealt in turn.
+pub fn k_fold(
+    ds: &dyn Dataset,
+    folds: usize,
+    fold: usize,
+    by_object: bool,
+    seed: u64,
+) -> (Vec<usize>, Vec<usize>) {
+    let folds = folds.max(1);
+    let n = ds.len();
+    let mut groups: Vec<Vec<usize>> = if by_object && ds.object_ids_known() {
+        let mut by: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+        for i in 0..n {
+            by.entry(ds.object_id(i)).or_default().push(i);
+        }
+        by.into_values().collect()
+    } else {
+        (0..n).map(|i| vec![i]).collect()
+    };
+    groups.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
+    // Stable: among equal sizes the shuffled order decides.
+    groups.sort_by_key(|g| std::cmp::Reverse(g.len()));
+    let mut sizes = vec![0usize; folds];
+    let mut test = Vec::new();
+    let mut train = Vec::new();
+    for g in groups {
+        let k = (0..folds).min_by_key(|&k| (sizes[k], k)).unwrap_or(0);
+        sizes[k] += g.len();
+        if k == fold {
+            test.extend(g)
+        } else {
+            train.extend(g)
+        }
+    }
+    train.sort_unstable();
+    test.sort_unstable();
+    (train, test)
+}

@@ -50,10 +50,11 @@ fn cornell_stats_equal_the_files() {
     );
     // Checked by hand: `cat *cpos.txt | tr -d '\r' | grep -c -v '^\s*$'` gives 612 lines (153
     // rectangles), of which pcd0165cpos.txt's third has two `NaN NaN` lines; cneg gives 364 lines
-    // (91 rectangles); 32 r.png files. Without an object map every image is its own object.
+    // (91 rectangles); 32 r.png files. The shared folder's objects.json names 10 objects
+    // (datasets/PROVENANCE.md).
     assert_eq!((s.images, s.positive_grasps, s.negative_grasps, s.dropped_nan_grasps), (32, 152, 91, 1));
-    assert_eq!(s.objects, 32);
-    assert!(!s.object_ids_known);
+    assert_eq!(s.objects, 10);
+    assert!(s.object_ids_known);
     assert_eq!(s.files_with_nan.len(), 1);
     assert!(s.files_with_nan[0].ends_with("pcd0165cpos.txt"));
     assert_eq!(s.images_without_depth_tiff, 0);

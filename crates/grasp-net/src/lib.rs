@@ -55,6 +55,7 @@ mod loss;
 mod model;
 mod net;
 mod paper;
+mod precision;
 
 pub use config::{ModelKind, NetConfig};
 pub use error::NetError;
@@ -63,3 +64,4 @@ pub use loss::{multi_scale_loss, LossConfig, LossParts, ScaleTargets};
 pub use model::{GraspModel, NetOutput, ScaleOutput};
 pub use net::{build, mult_adds, param_count, try_build, try_mult_adds};
 pub use paper::RES_BLOCKS;
+pub use precision::{cpu_bf16_flags, PrecisionChoice, PrecisionDecision};

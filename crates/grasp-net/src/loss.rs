@@ -18,11 +18,22 @@ pub struct LossConfig {
     /// Smooth-L1 threshold: `0.5 x^2 / beta` below `beta`, `|x| - 0.5 beta` above (PyTorch's
     /// `smooth_l1_loss`; the paper's sigma is `1 / sqrt(beta)`). 0 gives plain L1.
     pub beta: f64,
+    /// Weight of the pixels inside a grasp region (quality target > 0) relative to the others, in
+    /// all three terms, each term then a weighted mean. 1 is the paper's plain mean. Why more:
+    /// grasp regions cover a few percent of the image, so with the plain mean the angle and width
+    /// terms mostly teach "zero off the object", which the decoder never reads (it reads them
+    /// at the quality peaks only), and learning the regions themselves is slow.
+    #[serde(default = "one")]
+    pub positive_weight: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 impl Default for LossConfig {
     fn default() -> Self {
-        Self { beta: 1.0 }
+        Self { beta: 1.0, positive_weight: 1.0 }
     }
 }
 
@@ -35,14 +46,38 @@ pub struct LossParts {
     pub width: Vec<f64>,
 }
 
-fn smooth_l1(pred: &Tensor, target: &Tensor, beta: f64, what: &str, scale: usize) -> Tensor {
+/// Smooth L1, the plain mean, or with `weight` (`[B, 1, H, W]`, broadcast over channels) the
+/// weighted mean.
+fn smooth_l1(
+    pred: &Tensor,
+    target: &Tensor,
+    weight: Option<&Tensor>,
+    beta: f64,
+    what: &str,
+    scale: usize,
+) -> Tensor {
     assert_eq!(
         pred.size(),
         target.size(),
         "multi_scale_loss: {what} target at scale {scale} has the wrong shape"
     );
     let target = target.to_device(pred.device()).to_kind(pred.kind());
-    pred.smooth_l1_loss(&target, Reduction::Mean, beta)
+    match weight {
+        None => pred.smooth_l1_loss(&target, Reduction::Mean, beta),
+        Some(w) => {
+            let per_pixel = pred.smooth_l1_loss(&target, Reduction::None, beta);
+            let w = w.to_kind(per_pixel.kind()).expand_as(&per_pixel);
+            (&per_pixel * &w).sum(per_pixel.kind()) / w.sum(per_pixel.kind())
+        }
+    }
+}
+
+/// `1` off the grasp regions, `positive_weight` on them; `None` when it is 1.
+fn pixel_weights(quality_target: &Tensor, device: tch::Device, positive_weight: f64) -> Option<Tensor> {
+    (positive_weight != 1.0).then(|| {
+        let pos = quality_target.to_device(device).gt(0.0).to_kind(Kind::Float);
+        pos * (positive_weight - 1.0) + 1.0
+    })
 }
 
 fn value(t: &Tensor) -> f64 {
@@ -67,9 +102,10 @@ pub fn multi_scale_loss(out: &NetOutput, targets: &[ScaleTargets], cfg: &LossCon
     let (mut quality, mut angle, mut width) = (Vec::new(), Vec::new(), Vec::new());
     let mut total: Option<Tensor> = None;
     for (s, (o, t)) in out.scales.iter().zip(targets).enumerate() {
-        let q = smooth_l1(&o.quality, &t.quality, cfg.beta, "quality", s);
-        let a = angle_loss(o, t, cfg.beta, s);
-        let w = smooth_l1(&o.width, &t.width, cfg.beta, "width", s);
+        let wt = pixel_weights(&t.quality, o.quality.device(), cfg.positive_weight);
+        let q = smooth_l1(&o.quality, &t.quality, wt.as_ref(), cfg.beta, "quality", s);
+        let a = angle_loss(o, t, wt.as_ref(), cfg.beta, s);
+        let w = smooth_l1(&o.width, &t.width, wt.as_ref(), cfg.beta, "width", s);
         quality.push(value(&q));
         angle.push(value(&a));
         width.push(value(&w));
@@ -83,7 +119,7 @@ pub fn multi_scale_loss(out: &NetOutput, targets: &[ScaleTargets], cfg: &LossCon
     LossParts { total, quality, angle, width }
 }
 
-fn angle_loss(o: &ScaleOutput, t: &ScaleTargets, beta: f64, s: usize) -> Tensor {
+fn angle_loss(o: &ScaleOutput, t: &ScaleTargets, wt: Option<&Tensor>, beta: f64, s: usize) -> Tensor {
     let need = |x: &Option<Tensor>, what: &str| -> Tensor {
         x.as_ref()
             .unwrap_or_else(|| {
@@ -93,13 +129,13 @@ fn angle_loss(o: &ScaleOutput, t: &ScaleTargets, beta: f64, s: usize) -> Tensor 
     };
     let mut terms = Vec::new();
     if let Some(a) = &o.angle {
-        terms.push(smooth_l1(a, &need(&t.angle, "angle"), beta, "angle", s));
+        terms.push(smooth_l1(a, &need(&t.angle, "angle"), wt, beta, "angle", s));
     }
     if let Some(c) = &o.cos2 {
-        terms.push(smooth_l1(c, &need(&t.cos2, "cos2"), beta, "cos2", s));
+        terms.push(smooth_l1(c, &need(&t.cos2, "cos2"), wt, beta, "cos2", s));
     }
     if let Some(si) = &o.sin2 {
-        terms.push(smooth_l1(si, &need(&t.sin2, "sin2"), beta, "sin2", s));
+        terms.push(smooth_l1(si, &need(&t.sin2, "sin2"), wt, beta, "sin2", s));
     }
     let mut it = terms.into_iter();
     let first = it.next().expect("a network output has an angle representation");

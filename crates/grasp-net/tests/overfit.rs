@@ -107,11 +107,19 @@ fn loss_is_zero_at_the_targets_and_uses_beta() {
     let mut shifted = as_output(&t);
     shifted.scales[0].quality = shifted.scales[0].quality.ones_like() * 2.0;
     let diff = t[0].quality.ones_like() * 2.0 - &t[0].quality;
-    let l1 = multi_scale_loss(&shifted, &t, &LossConfig { beta: 1.0 });
-    let l4 = multi_scale_loss(&shifted, &t, &LossConfig { beta: 4.0 });
+    let l1 = multi_scale_loss(&shifted, &t, &LossConfig { beta: 1.0, ..LossConfig::default() });
+    let l4 = multi_scale_loss(&shifted, &t, &LossConfig { beta: 4.0, ..LossConfig::default() });
     let expect1 = (&diff - 0.5).mean(Kind::Float).double_value(&[]);
     let expect4 = (diff.square() / 8.0).mean(Kind::Float).double_value(&[]);
     assert!((l1.quality[0] - expect1).abs() < 1e-6, "{} vs {expect1}", l1.quality[0]);
     assert!((l4.quality[0] - expect4).abs() < 1e-6, "{} vs {expect4}", l4.quality[0]);
     assert!((l1.total.double_value(&[]) - expect1 / 3.0).abs() < 1e-6);
+    // positive_weight 5: pixels with quality > 0 count five times, a weighted mean per term.
+    let l5 = multi_scale_loss(&shifted, &t, &LossConfig { beta: 1.0, positive_weight: 5.0 });
+    let w = t[0].quality.gt(0.0).to_kind(Kind::Float) * 4.0 + 1.0;
+    let expect5 =
+        ((&diff - 0.5) * &w).sum(Kind::Float).double_value(&[]) / w.sum(Kind::Float).double_value(&[]);
+    assert!(t[0].quality.gt(0.0).any().int64_value(&[]) == 1, "the labels have grasp regions");
+    assert!((l5.quality[0] - expect5).abs() < 1e-5, "{} vs {expect5}", l5.quality[0]);
+    assert!((l5.quality[0] - expect1).abs() > 1e-4, "the weights change the loss");
 }

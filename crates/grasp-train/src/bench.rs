@@ -114,8 +114,12 @@ pub fn bench_train(cfg: &BenchTrainConfig) -> Result<BenchTrainReport> {
     let dir = match &cfg.data {
         Some(p) => p.clone(),
         None => {
-            let spec =
-                SynthSpec { count: cfg.synth_images.max(cfg.batch), seed: cfg.seed, image_width_px: 640 };
+            let spec = SynthSpec {
+                count: cfg.synth_images.max(cfg.batch),
+                seed: cfg.seed,
+                image_width_px: 640,
+                objects: (1, 4),
+            };
             let dir = std::env::temp_dir().join("grasp-bench-train").join(spec.cache_key());
             ensure_synthetic(&dir, &spec)?;
             dir

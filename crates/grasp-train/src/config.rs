@@ -53,6 +53,28 @@ name_enum!(
 );
 name_enum!(DeviceKind { Cpu => "cpu", Cuda => "cuda" });
 name_enum!(
+    /// How the learning rate moves: `plateau` (ReduceLROnPlateau on the validation loss, the
+    /// paper's) or `cosine` (linear warm-up, then a cosine decay to `min_lr`, set every step).
+    LrSchedule { Plateau => "plateau", Cosine => "cosine" }
+);
+name_enum!(
+    /// Which epoch the `best` checkpoint keeps: the lowest validation loss (the paper's), or the
+    /// highest validation success (ties: the lower loss), which is what the test measures.
+    Selection { Loss => "loss", Success => "success" }
+);
+
+fn plateau() -> LrSchedule {
+    LrSchedule::Plateau
+}
+
+fn by_loss() -> Selection {
+    Selection::Loss
+}
+
+fn default_objects() -> (usize, usize) {
+    (1, 4)
+}
+name_enum!(
     /// Named groups of settings: `paper` (section V-B) and `quick` (a useful model in about ten
     /// minutes on a 2-core CPU).
     Preset { Paper => "paper", Quick => "quick" }
@@ -78,6 +100,9 @@ pub struct SynthSpec {
     pub seed: u64,
     /// Image width; the height is 3/4 of it (640 x 480 like Cornell).
     pub image_width_px: usize,
+    /// Objects per scene, least and most (Cornell and Jacquard show one).
+    #[serde(default = "default_objects")]
+    pub objects: (usize, usize),
 }
 
 impl SynthSpec {
@@ -86,13 +111,20 @@ impl SynthSpec {
             count: self.count,
             seed: self.seed,
             size_px: self.image_width_px,
+            min_objects: self.objects.0,
+            max_objects: self.objects.1,
             ..Default::default()
         }
     }
 
     /// Folder name that identifies the generated set, so a cache can be reused safely.
     pub fn cache_key(&self) -> String {
-        format!("synth-n{}-s{}-w{}", self.count, self.seed, self.image_width_px)
+        let base = format!("synth-n{}-s{}-w{}", self.count, self.seed, self.image_width_px);
+        if self.objects == default_objects() {
+            base
+        } else {
+            format!("{base}-o{}-{}", self.objects.0, self.objects.1)
+        }
     }
 }
 
@@ -118,6 +150,17 @@ pub struct DataConfig {
     pub max_images: Option<usize>,
     /// Seed of the splits (defaults to the run's seed).
     pub split_seed: u64,
+    /// Cross-validation: test on fold `index` of `count` (by object with `split: object`)
+    /// instead of the `train_fraction` split.
+    #[serde(default)]
+    pub fold: Option<Fold>,
+}
+
+/// One fold of a k-fold cross-validation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Fold {
+    pub index: usize,
+    pub count: usize,
 }
 
 /// The full configuration of a training run. Defaults: the paper's (section V-B).
@@ -145,6 +188,17 @@ pub struct TrainConfig {
     pub lr_factor: f64,
     pub lr_patience: usize,
     pub min_lr: f64,
+    #[serde(default = "plateau")]
+    pub lr_schedule: LrSchedule,
+    /// Fraction of all steps spent warming the learning rate up linearly (`cosine` only).
+    #[serde(default)]
+    pub warmup_frac: f64,
+    #[serde(default = "by_loss")]
+    pub select_by: Selection,
+    /// Start from the weights of this checkpoint (its sidecar or weights file) instead of a random
+    /// initialisation, e.g. to fine-tune a net pre-trained on synthetic scenes on real images.
+    #[serde(default)]
+    pub init_from: Option<PathBuf>,
     pub adam: AdamConfig,
     pub loss: LossConfig,
     /// `bf16`: bf16 forward and backward with fp32 master weights and fp32 Adam.
@@ -188,13 +242,14 @@ impl TrainConfig {
             data: DataConfig {
                 dataset,
                 path: None,
-                synth: SynthSpec { count: 400, seed: 0, image_width_px: 640 },
+                synth: SynthSpec { count: 400, seed: 0, image_width_px: 640, objects: default_objects() },
                 extra_synthetic: 0,
                 split: SplitKind::Image,
                 train_fraction: 0.8,
                 val_fraction: 0.1,
                 max_images: None,
                 split_seed: 0,
+                fold: None,
             },
             net: NetConfig::paper(4),
             labels: LabelMode::Ggt,
@@ -210,6 +265,10 @@ impl TrainConfig {
             lr_factor: 0.1,
             lr_patience: 10,
             min_lr: 0.0,
+            lr_schedule: LrSchedule::Plateau,
+            warmup_frac: 0.0,
+            select_by: Selection::Loss,
+            init_from: None,
             adam: AdamConfig::default(),
             loss: LossConfig::default(),
             precision: Precision::Fp32,
@@ -332,6 +391,11 @@ impl TrainConfig {
         }
         if self.data.dataset != DatasetKind::Synthetic && self.data.path.is_none() {
             return bad(format!("--dataset {} needs --path DIR", self.data.dataset));
+        }
+        if let Some(f) = self.data.fold {
+            if f.count < 2 || f.index >= f.count {
+                return bad(format!("fold {} of {} is not valid (need 2 or more folds)", f.index, f.count));
+            }
         }
         if let Some(w) = self.window_px {
             if !(w.is_finite() && w >= 8.0) {

@@ -174,7 +174,16 @@ pub fn test_split(
 /// Train / validation / test of the primary set; validation is drawn image-wise from the
 /// training part. With `train_fraction` 1 there is no test part, and validation doubles as it.
 pub fn make_split(primary: &dyn Dataset, data: &DataConfig) -> Split {
-    let (train_all, test) = test_split(primary, data.split, data.train_fraction, data.split_seed);
+    let (train_all, test) = match data.fold {
+        Some(f) => grasp_dataset::split::k_fold(
+            primary,
+            f.count,
+            f.index,
+            data.split == SplitKind::Object,
+            data.split_seed,
+        ),
+        None => test_split(primary, data.split, data.train_fraction, data.split_seed),
+    };
     let mut shuffled = train_all.clone();
     shuffled.shuffle(&mut ChaCha8Rng::seed_from_u64(data.split_seed ^ 0x5A11_DA7E));
     let n_val = if data.val_fraction > 0.0 && train_all.len() > 1 {
@@ -215,6 +224,7 @@ pub fn prepare(cfg: &TrainConfig, run_root: &Path) -> Result<RunData> {
             count: cfg.data.extra_synthetic,
             seed: cfg.data.synth.seed.wrapping_add(1_000_003),
             image_width_px: cfg.data.synth.image_width_px,
+            objects: cfg.data.synth.objects,
         };
         let dir = run_root.join("data-extra").join(spec.cache_key());
         ensure_synthetic(&dir, &spec)?;

@@ -36,6 +36,7 @@ pub mod adam;
 pub mod bench;
 pub mod checkpoint;
 mod config;
+pub mod cv;
 pub mod data;
 pub mod engine;
 mod error;
@@ -48,14 +49,17 @@ pub mod plots;
 pub mod predict;
 pub mod predictor;
 pub mod report;
+mod run_eval;
 pub mod schedule;
 mod train;
 
 pub use bench::{bench_train, BenchTrainConfig, BenchTrainReport};
 pub use checkpoint::{Checkpoint, CheckpointMeta};
 pub use config::{
-    AdamConfig, DataConfig, DatasetKind, DeviceKind, Preset, SplitKind, SynthSpec, TrainConfig,
+    AdamConfig, DataConfig, DatasetKind, DeviceKind, Fold, LrSchedule, Preset, Selection, SplitKind,
+    SynthSpec, TrainConfig,
 };
+pub use cv::{cross_validate, CvOutcome, FoldResult};
 pub use error::{Result, TrainError};
 pub use eval::{
     evaluate, evaluate_checkpoint, EvalOptions, EvalOutcome, EvalReport, EvalRequest, BEST_GUESS_THRESHOLD,

@@ -48,9 +48,39 @@ impl Plateau {
     }
 }
 
+/// The learning rate of step `step` (0-based) of `total` under linear warm-up for `warmup`
+/// steps, then a cosine decay from `base` to `min_lr` at the last step (SGDR without restarts).
+/// Why per step: quick runs have few epochs, and a per-epoch staircase wastes most of them at a
+/// rate that is too high or too low.
+pub fn cosine_lr(base: f64, min_lr: f64, warmup: usize, total: usize, step: usize) -> f64 {
+    if step < warmup {
+        return base * (step + 1) as f64 / warmup as f64;
+    }
+    let span = total.saturating_sub(warmup).max(1) as f64;
+    let t = ((step - warmup) as f64 / span).min(1.0);
+    min_lr + (base - min_lr) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cosine_warms_up_linearly_then_decays_to_min() {
+        let lr = |s| cosine_lr(1e-3, 1e-5, 10, 110, s);
+        assert!((lr(0) - 1e-4).abs() < 1e-12);
+        assert!((lr(9) - 1e-3).abs() < 1e-12);
+        assert!((lr(10) - 1e-3).abs() < 1e-12);
+        assert!((lr(60) - (1e-5 + (1e-3 - 1e-5) * 0.5)).abs() < 1e-12);
+        assert!((lr(110) - 1e-5).abs() < 1e-12);
+        assert!((lr(500) - 1e-5).abs() < 1e-12);
+        let mut prev = f64::INFINITY;
+        for s in 10..=110 {
+            assert!(lr(s) <= prev + 1e-15, "not decreasing at {s}");
+            prev = lr(s);
+        }
+        assert!((cosine_lr(2e-3, 0.0, 0, 1, 0) - 2e-3).abs() < 1e-12);
+    }
 
     #[test]
     fn drops_after_patience_bad_epochs_like_pytorch() {

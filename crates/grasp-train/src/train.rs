@@ -2,16 +2,16 @@
 //! ReduceLROnPlateau, `best` and `last` checkpoints, the JSONL log, resume, and at the end the
 //! evaluation of `best` on the held-apart test images with report and plots.
 use crate::checkpoint::{self, code_version, Checkpoint, CheckpointMeta, FORMAT_VERSION};
-use crate::config::TrainConfig;
-use crate::data::{input_tensor, loader, prepare, target_tensors, ItemMaker, RunData};
+use crate::config::{LrSchedule, Selection, TrainConfig};
+use crate::data::{input_tensor, loader, prepare, target_tensors, ItemMaker};
 use crate::engine::{Engine, StepLoss};
 use crate::error::{Result, TrainError};
-use crate::eval::{evaluate, EvalOptions, EvalReport};
+use crate::eval::EvalReport;
 use crate::layout::RunLayout;
 use crate::log::{self, EpochRecord};
-use crate::predictor::{OutputMaps, Predictor};
-use crate::schedule::Plateau;
-use grasp_metrics::{Evaluator, SweepConfig};
+use crate::run_eval::{final_evaluation, validate, write_split};
+use crate::schedule::{cosine_lr, Plateau};
+use grasp_metrics::SweepConfig;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -93,6 +93,8 @@ fn config_differences(a: &TrainConfig, b: &TrainConfig) -> Vec<String> {
         c.threads = None;
         c.workers = 0;
         c.final_eval = false;
+        // Machine settings, not the experiment: a run may resume on another CPU.
+        c.precision = grasp_net::Precision::Fp32;
         c.out = PathBuf::new();
         serde_json::to_value(c).unwrap_or_default()
     };
@@ -123,8 +125,22 @@ fn diff_values(prefix: &str, a: &serde_json::Value, b: &serde_json::Value, out: 
 struct State {
     schedule: Plateau,
     best_val_loss: Option<f64>,
+    /// Validation success of the best epoch (for `Selection::Success`).
+    best_val_success: Option<f64>,
     best_epoch: Option<usize>,
     start_epoch: usize,
+}
+
+impl State {
+    /// Whether epoch `rec` beats the best so far under `select_by`.
+    fn improves(&self, select_by: Selection, metric: f64, success: Option<f64>) -> bool {
+        let lower_loss = self.best_val_loss.is_none_or(|b| metric < b);
+        match (select_by, success, self.best_val_success) {
+            (Selection::Success, Some(s), Some(b)) => s > b || (s == b && lower_loss),
+            (Selection::Success, Some(_), None) => true,
+            _ => lower_loss,
+        }
+    }
 }
 
 fn meta(
@@ -206,6 +222,7 @@ pub fn train_with(
     let mut st = State {
         schedule: Plateau::new(cfg.lr, cfg.lr_factor, cfg.lr_patience, cfg.min_lr),
         best_val_loss: None,
+        best_val_success: None,
         best_epoch: None,
         start_epoch: 0,
     };
@@ -225,7 +242,22 @@ pub fn train_with(
         st.start_epoch = ck.meta.epoch;
         engine.adam.set_lr(st.schedule.lr);
         history = log::truncate(&layout.log(), ck.meta.epoch)?;
+        st.best_val_success =
+            history.iter().find(|r| Some(r.epoch) == st.best_epoch).and_then(|r| r.val_success);
     } else {
+        if let Some(init) = &cfg.init_from {
+            let ck = Checkpoint::open(init)?;
+            if ck.meta.net != cfg.net {
+                return Err(TrainError::Config(format!(
+                    "--init-from {}: its network ({:?}) is not the one to train ({:?})",
+                    ck.sidecar.display(),
+                    ck.meta.net,
+                    cfg.net
+                )));
+            }
+            checkpoint::load_weights(&mut engine.vs, &ck.weights)?;
+            obs.on_message(&format!("starting from the weights of {}", ck.sidecar.display()));
+        }
         crate::fsutil::write_json(&layout.config(), cfg)?;
         crate::fsutil::write_bytes(&layout.log(), b"")?;
     }
@@ -254,7 +286,13 @@ pub fn train_with(
     });
 
     let sweep = SweepConfig { top_n: cfg.top_n.max(1), ..SweepConfig::default() };
+    let total_steps = cfg.epochs * batches;
+    let warmup_steps = (cfg.warmup_frac.clamp(0.0, 1.0) * total_steps as f64).round() as usize;
+    let step_lr = |step: usize| cosine_lr(cfg.lr, cfg.min_lr, warmup_steps, total_steps, step);
     for epoch in st.start_epoch..cfg.epochs {
+        if cfg.lr_schedule == LrSchedule::Cosine {
+            engine.adam.set_lr(step_lr(epoch * batches));
+        }
         let t0 = Instant::now();
         let lr = engine.adam.lr();
         let mut sum = StepLoss::default();
@@ -264,6 +302,9 @@ pub fn train_with(
                 break;
             }
             let items = batch?;
+            if cfg.lr_schedule == LrSchedule::Cosine {
+                engine.adam.set_lr(step_lr(epoch * batches + b));
+            }
             let x = input_tensor(&items, device);
             let targets = target_tensors(&items, device);
             let loss =
@@ -334,9 +375,12 @@ pub fn train_with(
             return Err(TrainError::NonFiniteLoss { epoch: epoch + 1, batch: 0, value: metric, kept });
         }
         let next_lr = st.schedule.step(metric);
-        engine.adam.set_lr(next_lr);
-        if st.best_val_loss.is_none_or(|b| metric < b) {
+        if cfg.lr_schedule == LrSchedule::Plateau {
+            engine.adam.set_lr(next_lr);
+        }
+        if st.improves(cfg.select_by, metric, rec.val_success) {
             st.best_val_loss = Some(metric);
+            st.best_val_success = rec.val_success;
             st.best_epoch = Some(epoch + 1);
             rec.best = true;
         }
@@ -396,98 +440,4 @@ fn panic_message(payload: &Box<dyn std::any::Any + Send>) -> String {
         .unwrap_or_else(|| "unknown error".into());
     // libtorch appends its C++ stack; the first line says what happened.
     text.lines().next().unwrap_or("").to_string()
-}
-
-fn validate(
-    engine: &Engine,
-    cfg: &TrainConfig,
-    vl: &grasp_dataset::Loader<crate::data::Item>,
-    sweep: &SweepConfig,
-    rec: &mut EpochRecord,
-) -> Result<()> {
-    let mut evaluator = Evaluator::try_new(sweep.clone())?;
-    let decode = cfg.decode_config();
-    let mut sum = StepLoss::default();
-    let mut n = 0usize;
-    for batch in vl.epoch(0) {
-        let items = batch?;
-        let x = input_tensor(&items, engine.device);
-        let targets = target_tensors(&items, engine.device);
-        let (loss, out) = engine.eval_loss(&x, &targets);
-        let k = items.len() as f64;
-        sum.total += loss.total * k;
-        sum.quality += loss.quality * k;
-        sum.angle += loss.angle * k;
-        sum.width += loss.width * k;
-        n += items.len();
-        let maps = OutputMaps::new(&out);
-        for (b, item) in items.iter().enumerate() {
-            let grasps =
-                crate::predictor::to_original(&maps.decode(b, cfg.net.model, &decode)?, &item.transform);
-            evaluator.add_image(&item.id, &grasps, &item.gts, item.mask.as_ref().map(|m| m.view()));
-        }
-    }
-    let nf = n.max(1) as f64;
-    let s = evaluator.summary();
-    rec.val_loss = Some(sum.total / nf);
-    rec.val_quality = Some(sum.quality / nf);
-    rec.val_angle = Some(sum.angle / nf);
-    rec.val_width = Some(sum.width / nf);
-    rec.val_success = Some(s.success_rate);
-    rec.val_jaccard_sweep = s.jaccard_sweep;
-    rec.val_angle_sweep = s.angle_sweep;
-    Ok(())
-}
-
-#[derive(Serialize)]
-struct SplitIds<'a> {
-    train: Vec<&'a str>,
-    val: Vec<&'a str>,
-    test: Vec<&'a str>,
-}
-
-fn write_split(layout: &RunLayout, data: &RunData) -> Result<()> {
-    use grasp_dataset::Dataset;
-    let ds = data.dataset.as_ref();
-    let ids = |v: &[usize]| v.iter().map(|&i| ds.sample_id(i)).collect::<Vec<_>>();
-    let doc =
-        SplitIds { train: ids(&data.split.train), val: ids(&data.split.val), test: ids(&data.split.test) };
-    crate::fsutil::write_json(&layout.split(), &doc)
-}
-
-/// Evaluates `best` on the test part (or validation part) and writes `eval/`.
-fn final_evaluation(
-    cfg: &TrainConfig,
-    layout: &RunLayout,
-    data: &RunData,
-    history: &[EpochRecord],
-    device: tch::Device,
-) -> Result<(EvalReport, PathBuf, Vec<PathBuf>)> {
-    let ck = Checkpoint::open(&layout.best())?;
-    // fp32 inference whatever the training precision: the report states the model's accuracy.
-    let predictor = Predictor::from_checkpoint(&ck, device, grasp_net::Precision::Fp32)?;
-    let (indices, part) = if data.split.test.is_empty() {
-        (data.split.val.clone(), "validation part (no test part: train_fraction 1)")
-    } else {
-        (data.split.test.clone(), "held-apart test part")
-    };
-    let opts = EvalOptions {
-        sweep: SweepConfig { top_n: cfg.top_n.max(1), ..SweepConfig::default() },
-        batch: 1,
-        workers: cfg.workers,
-        peak_threshold: None,
-    };
-    let mut out = evaluate(&predictor, cfg, &data.dataset, indices, &opts)?;
-    out.report.dataset = cfg.data.dataset.to_string();
-    out.report.data_path = cfg
-        .data
-        .path
-        .as_ref()
-        .map(|p| p.display().to_string())
-        .or_else(|| Some(layout.data().display().to_string()));
-    out.report.split = format!("{}-wise {part}", cfg.data.split);
-    out.report.checkpoint = Some(ck.sidecar.display().to_string());
-    let dir = layout.eval_dir();
-    let (md, plots) = crate::report::write_eval_dir(&dir, &out, Some(&ck.meta), history)?;
-    Ok((out.report, md, plots))
 }

@@ -18,6 +18,10 @@ struct Report {
     cudnn_available: bool,
     threads: i32,
     tensor_check: bool,
+    /// What `--precision auto` picks on this machine's CPU, and why.
+    precision_auto_cpu: grasp_net::PrecisionDecision,
+    /// The same on CUDA, when a device is present.
+    precision_auto_cuda: Option<grasp_net::PrecisionDecision>,
 }
 
 /// The folder of the libtorch this process actually loaded, read from its memory map (the rpath
@@ -49,6 +53,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         cudnn_available: tch::Cuda::cudnn_is_available(),
         threads: tch::get_num_threads(),
         tensor_check,
+        precision_auto_cpu: grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cpu),
+        precision_auto_cuda: tch::Cuda::is_available()
+            .then(|| grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cuda(0))),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -61,6 +68,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             report.cuda_available, report.cuda_devices, report.cudnn_available
         );
         println!("threads:        {}", report.threads);
+        let p = &report.precision_auto_cpu;
+        println!("precision auto: {} on the CPU ({})", p.precision.name(), p.reason);
+        if let Some(p) = &report.precision_auto_cuda {
+            println!("                {} on CUDA ({})", p.precision.name(), p.reason);
+        }
         println!("tensor check:   {}", if report.tensor_check { "ok" } else { "FAILED" });
     }
     let mut problems = Vec::new();

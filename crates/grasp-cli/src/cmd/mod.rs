@@ -13,6 +13,7 @@ pub mod model_info;
 pub mod pose;
 pub mod predict;
 pub mod reproduce;
+pub mod scene_stats;
 pub mod show_sample;
 pub mod synth;
 pub mod train;

@@ -3,10 +3,10 @@
 use anyhow::{Context, Result};
 use grasp_dataset::InputMode;
 use grasp_labels::LabelMode;
-use grasp_net::{ModelKind, Precision};
+use grasp_net::{ModelKind, PrecisionChoice};
 use grasp_train::{
-    BatchProgress, DatasetKind, DeviceKind, EpochRecord, Preset, RunInfo, SplitKind, TrainConfig,
-    TrainObserver, TrainOptions,
+    BatchProgress, DatasetKind, DeviceKind, EpochRecord, LrSchedule, Preset, RunInfo, Selection, SplitKind,
+    TrainConfig, TrainObserver, TrainOptions,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -58,9 +58,39 @@ pub struct Args {
     /// Fraction of the training part held out for validation (schedule and best checkpoint).
     #[arg(long)]
     pub val_fraction: Option<f64>,
-    /// fp32, or bf16 mixed precision (fp32 master weights).
+    /// auto (bf16 where the CPU computes it natively or on CUDA, else fp32), fp32, or bf16 mixed
+    /// precision (fp32 master weights).
+    #[arg(long, default_value = "auto")]
+    pub precision: PrecisionChoice,
+    /// Learning-rate schedule: plateau (ReduceLROnPlateau, the paper's) or cosine (warm-up, then
+    /// cosine decay every step).
     #[arg(long)]
-    pub precision: Option<Precision>,
+    pub lr_schedule: Option<LrSchedule>,
+    /// Fraction of the steps spent warming the learning rate up (cosine).
+    #[arg(long, value_name = "F")]
+    pub warmup_frac: Option<f64>,
+    /// Lowest learning rate of the schedule.
+    #[arg(long, value_name = "LR")]
+    pub min_lr: Option<f64>,
+    /// Which epoch `best` keeps: loss (lowest validation loss) or success (highest validation success).
+    #[arg(long)]
+    pub select_by: Option<Selection>,
+    /// Start from this checkpoint's weights (same network), e.g. a net pre-trained on synthetic scenes.
+    #[arg(long, value_name = "CHECKPOINT")]
+    pub init_from: Option<PathBuf>,
+    /// Loss weight of the pixels inside grasp regions relative to the rest (1 = the paper's mean).
+    #[arg(long, value_name = "W")]
+    pub positive_weight: Option<f64>,
+    /// Channels at full size (the paper: 32); S/2 has twice, S/4 four times as many.
+    #[arg(long, value_name = "C")]
+    pub base_channels: Option<i64>,
+    /// Augmentation: paper (shift, flip), anchors (quarter turns, zoom), strong (any angle, zoom
+    /// 0.5-1, shift, flip), mild (any angle, zoom 0.85-1, shift, flip) or none.
+    #[arg(long, value_name = "NAME")]
+    pub augment: Option<String>,
+    /// Objects per synthetic scene, `N` or `MIN-MAX` (default 1-4; Cornell shows one).
+    #[arg(long, value_name = "N|MIN-MAX")]
+    pub synthetic_objects: Option<String>,
     #[arg(long, default_value = "cpu")]
     pub device: DeviceKind,
     /// libtorch threads (default: libtorch's choice).
@@ -90,6 +120,11 @@ pub struct Args {
     /// Run folder (default runs/<preset>, or runs/<preset>-2, -3, ... when that one holds a run).
     #[arg(long, value_name = "runs/NAME")]
     pub out: Option<PathBuf>,
+    /// k-fold cross-validation: train K models (OUT/fold-N), each tested on the images of one
+    /// fold (whole objects with --split object), and print the pooled result over every image.
+    /// Finished folds are reused, a killed one is resumed.
+    #[arg(long, value_name = "K")]
+    pub folds: Option<usize>,
     /// Continue the run in --out from its last checkpoint.
     #[arg(long)]
     pub resume: bool,
@@ -112,6 +147,14 @@ fn default_out(preset: Preset) -> PathBuf {
         .map(|i| PathBuf::from("runs").join(format!("{}-{i}", preset.name())))
         .find(|p| !taken(p))
         .unwrap_or(base)
+}
+
+/// `N` or `MIN-MAX` with 1 <= MIN <= MAX <= 8.
+pub fn parse_range(text: &str) -> Result<(usize, usize)> {
+    let (lo, hi) = text.split_once('-').unwrap_or((text, text));
+    let (lo, hi): (usize, usize) = (lo.trim().parse()?, hi.trim().parse()?);
+    anyhow::ensure!(1 <= lo && lo <= hi && hi <= 8, "expected N or MIN-MAX with 1 <= MIN <= MAX <= 8");
+    Ok((lo, hi))
 }
 
 pub fn config_from_args(a: &Args) -> Result<TrainConfig> {
@@ -155,10 +198,39 @@ pub fn config_from_args(a: &Args) -> Result<TrainConfig> {
     if let Some(v) = a.val_fraction {
         c.data.val_fraction = v;
     }
-    if let Some(v) = a.precision {
-        c.precision = v;
-    }
     c.device = a.device;
+    c.precision = a.precision.resolve(c.device.device()?).precision;
+    if let Some(v) = a.lr_schedule {
+        c.lr_schedule = v;
+    }
+    if let Some(v) = a.warmup_frac {
+        anyhow::ensure!((0.0..1.0).contains(&v), "--warmup-frac must be in [0, 1), got {v}");
+        c.warmup_frac = v;
+    }
+    if let Some(v) = a.min_lr {
+        c.min_lr = v;
+    }
+    if let Some(v) = a.select_by {
+        c.select_by = v;
+    }
+    if a.init_from.is_some() {
+        c.init_from = a.init_from.clone();
+    }
+    if let Some(v) = a.positive_weight {
+        anyhow::ensure!(v.is_finite() && v > 0.0, "--positive-weight must be a positive number, got {v}");
+        c.loss.positive_weight = v;
+    }
+    if let Some(v) = a.base_channels {
+        c.net.base_channels = v;
+    }
+    if let Some(name) = &a.augment {
+        c.augment = grasp_dataset::AugmentConfig::named(name).with_context(|| {
+            format!("--augment {name:?}: expected one of {}", grasp_dataset::AugmentConfig::NAMES.join(", "))
+        })?;
+    }
+    if let Some(text) = &a.synthetic_objects {
+        c.data.synth.objects = parse_range(text).with_context(|| format!("--synthetic-objects {text:?}"))?;
+    }
     c.threads = a.threads;
     if let Some(w) = a.workers {
         c.workers = w;
@@ -257,6 +329,16 @@ impl TrainObserver for Bar {
 pub fn run(args: Args) -> Result<()> {
     let cfg = config_from_args(&args)?;
     let mut bar = Bar { pb: None, start_epoch: 0, batches: 0 };
+    let decision = args.precision.resolve(cfg.device.device()?);
+    bar.say(&format!("precision {} ({})", decision.precision.name(), decision.reason));
+    if let Some(k) = args.folds {
+        let result = grasp_train::cross_validate(&cfg, k, &mut bar);
+        if let Some(pb) = &bar.pb {
+            pb.finish_and_clear();
+        }
+        let cv = result.with_context(|| format!("cross-validating into {}", cfg.out.display()))?;
+        return print_cv(&cv, args.json);
+    }
     let result = grasp_train::train_with(&cfg, &TrainOptions { resume: args.resume }, &mut bar);
     if let Some(pb) = &bar.pb {
         pb.finish_and_clear();
@@ -293,5 +375,35 @@ pub fn run(args: Args) -> Result<()> {
     for p in &outcome.plots {
         println!("plot:    {}", p.display());
     }
+    Ok(())
+}
+
+fn print_cv(cv: &grasp_train::CvOutcome, json: bool) -> Result<()> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(cv)?);
+        return Ok(());
+    }
+    for f in &cv.per_fold {
+        println!(
+            "fold {}: {} test images, success {:.1} % ({})",
+            f.fold + 1,
+            f.test_images,
+            100.0 * f.success_rate,
+            f.run_dir.display()
+        );
+    }
+    let at = |k: &str| cv.jaccard_sweep.get(k).map_or("-".into(), |v| format!("{:.1} %", 100.0 * v));
+    println!(
+        "cross-validated ({} folds, {}-wise, every image tested once): {} images, success {:.1} % \
+         (J > 0.25 / 30 deg), J > 0.40: {}; folds {:.1} +- {:.1} %; {:.0} s",
+        cv.folds,
+        cv.split,
+        cv.images,
+        100.0 * cv.success_rate,
+        at("0.40"),
+        100.0 * cv.fold_mean,
+        100.0 * cv.fold_std,
+        cv.wall_s
+    );
     Ok(())
 }

@@ -207,12 +207,14 @@ pub fn render_scene(cfg: &SynthConfig, index: usize) -> Result<SynthScene, Datas
     let cam = cfg.camera();
     let pitch = (cfg.camera_pitch_deg.0.to_radians(), cfg.camera_pitch_deg.1.to_radians());
     let table = Table::random(&mut rng, cfg.table_distance_m, pitch, cfg.max_roll_deg.to_radians());
+    // Cornell's white foam board reads a grey level of about 200 and Jacquard's background 183
+    // (`grasp scene-stats`): 7 tables in 10 are light.
     let table_rgb = match rng.random_range(0..10) {
-        0..=4 => {
+        0..=6 => {
             let v = rng.random_range(0.72..0.92);
             [v, v * rng.random_range(0.96..1.0), v * rng.random_range(0.88..0.98)]
         }
-        5..=7 => {
+        7..=8 => {
             scene::hsv(rng.random_range(0.06..0.11), rng.random_range(0.35..0.6), rng.random_range(0.45..0.7))
         }
         _ => {

@@ -138,9 +138,11 @@ struct Annotator {
 
 impl Annotator {
     fn random(rng: &mut impl Rng) -> Self {
-        // Cornell's annotators drew jaws of about 2-10 cm and left 0.5-2 cm beside the object.
-        let j0 = rng.random_range(0.025..0.045);
-        Self { jaws: [0.6 * j0, j0, 1.4 * j0], clear: rng.random_range(0.005..0.02) }
+        // Matched to the shared Cornell labels (`grasp scene-stats`, docs/training.md): jaws of
+        // 14-34 px (5-95 %, median 22 px, about 4.5 cm at 1.14 m), and 0.5-2 cm left beside
+        // the object. The first generator's 1.5-6 cm jaws gave a median of 14 px.
+        let j0 = rng.random_range(0.035..0.055);
+        Self { jaws: [0.75 * j0, j0, 1.25 * j0], clear: rng.random_range(0.005..0.02) }
     }
 
     fn margin(&self) -> f64 {

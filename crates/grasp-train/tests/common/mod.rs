@@ -9,7 +9,7 @@ pub fn tiny_config(out: &Path, data: &Path, count: usize, size: usize) -> TrainC
     let mut c = TrainConfig::quick(DatasetKind::Synthetic);
     c.out = out.to_path_buf();
     c.data.path = Some(data.to_path_buf());
-    c.data.synth = SynthSpec { count, seed: 7, image_width_px: 320 };
+    c.data.synth = SynthSpec { count, seed: 7, image_width_px: 320, objects: (1, 4) };
     c.size = size;
     c.window_px = Some(160.0);
     c.batch = 4;

@@ -1,6 +1,6 @@
 //! What `reproduce` trains: every variant on every data set with every seed, and the budgets.
 use grasp_labels::LabelMode;
-use grasp_net::{ModelKind, Precision};
+use grasp_net::ModelKind;
 use grasp_train::{DatasetKind, EvalReport, SplitKind, TrainConfig};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -132,7 +132,7 @@ pub fn base_config(
             c.size = QUICK_SIZE;
             c.epochs = QUICK_EPOCHS;
             c.lr_patience = 2;
-            c.precision = Precision::Bf16;
+            c.precision = grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cpu).precision;
             c.data.synth.count = QUICK_SYNTH_IMAGES;
             c
         }

@@ -1,0 +1,123 @@
+//! `--precision auto`: bf16 mixed precision only where the hardware computes bf16 natively (CUDA,
+//! or a CPU with AVX-512-BF16 or AMX-BF16); fp32 elsewhere, because libtorch emulates bf16 on
+//! other CPUs at about 2.5x the cost of fp32 (measured on a Skylake-class Xeon, issue 13).
+use std::str::FromStr;
+
+use crate::error::NetError;
+use crate::inference::Precision;
+
+/// What the user asked for: a fixed precision, or the machine's best.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PrecisionChoice {
+    #[default]
+    Auto,
+    Fp32,
+    Bf16,
+}
+
+impl FromStr for PrecisionChoice {
+    type Err = NetError;
+    fn from_str(s: &str) -> Result<Self, NetError> {
+        match s.to_ascii_lowercase().as_str() {
+            "auto" => Ok(Self::Auto),
+            "fp32" => Ok(Self::Fp32),
+            "bf16" => Ok(Self::Bf16),
+            _ => {
+                Err(NetError::UnknownName { what: "precision", got: s.into(), expected: "auto, fp32, bf16" })
+            }
+        }
+    }
+}
+
+/// The precision chosen and the reason, for `doctor` and the run's log.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct PrecisionDecision {
+    pub precision: Precision,
+    pub reason: String,
+}
+
+/// The bf16 flags of a `/proc/cpuinfo` text (first `flags` line), e.g. `["amx_bf16", "avx512_bf16"]`.
+pub fn cpu_bf16_flags(cpuinfo: &str) -> Vec<String> {
+    let flags = cpuinfo
+        .lines()
+        .find(|l| l.starts_with("flags"))
+        .and_then(|l| l.split_once(':'))
+        .map_or("", |(_, v)| v);
+    let mut found: Vec<String> = flags
+        .split_whitespace()
+        .filter(|f| matches!(*f, "avx512_bf16" | "amx_bf16"))
+        .map(str::to_string)
+        .collect();
+    found.sort();
+    found.dedup();
+    found
+}
+
+impl PrecisionChoice {
+    /// Resolves `auto` for `device` from the CPU flags in `cpuinfo` (the text of `/proc/cpuinfo`).
+    pub fn resolve_with(self, device: tch::Device, cpuinfo: &str) -> PrecisionDecision {
+        let fixed =
+            |p: Precision| PrecisionDecision { precision: p, reason: format!("--precision {}", p.name()) };
+        match self {
+            Self::Fp32 => fixed(Precision::Fp32),
+            Self::Bf16 => fixed(Precision::Bf16),
+            Self::Auto if device.is_cuda() => PrecisionDecision {
+                precision: Precision::Bf16,
+                reason: "auto: CUDA computes bf16 natively".into(),
+            },
+            Self::Auto => {
+                let flags = cpu_bf16_flags(cpuinfo);
+                if flags.is_empty() {
+                    PrecisionDecision {
+                        precision: Precision::Fp32,
+                        reason:
+                            "auto: this CPU has neither avx512_bf16 nor amx_bf16, so bf16 would be emulated \
+                                 (slower than fp32)"
+                                .into(),
+                    }
+                } else {
+                    PrecisionDecision {
+                        precision: Precision::Bf16,
+                        reason: format!("auto: this CPU computes bf16 natively ({})", flags.join(", ")),
+                    }
+                }
+            }
+        }
+    }
+
+    /// Resolves `auto` on this machine.
+    pub fn resolve(self, device: tch::Device) -> PrecisionDecision {
+        let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+        self.resolve_with(device, &info)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tch::Device;
+
+    const SKYLAKE: &str = "processor\t: 0\nflags\t\t: fpu sse avx2 avx512f avx512bw avx512vl\n";
+    const SAPPHIRE: &str = "flags\t\t: avx512f avx512_bf16 amx_bf16 amx_tile amx_int8\n";
+
+    #[test]
+    fn auto_is_fp32_without_native_bf16_and_bf16_with_it() {
+        let d = PrecisionChoice::Auto.resolve_with(Device::Cpu, SKYLAKE);
+        assert_eq!(d.precision, Precision::Fp32);
+        assert!(d.reason.contains("neither"), "{}", d.reason);
+        let d = PrecisionChoice::Auto.resolve_with(Device::Cpu, SAPPHIRE);
+        assert_eq!(d.precision, Precision::Bf16);
+        assert!(d.reason.contains("amx_bf16, avx512_bf16"), "{}", d.reason);
+        assert_eq!(PrecisionChoice::Auto.resolve_with(Device::Cuda(0), SKYLAKE).precision, Precision::Bf16);
+    }
+
+    #[test]
+    fn fixed_choices_are_kept_and_names_parse() {
+        assert_eq!(PrecisionChoice::Fp32.resolve_with(Device::Cpu, SAPPHIRE).precision, Precision::Fp32);
+        assert_eq!(PrecisionChoice::Bf16.resolve_with(Device::Cpu, SKYLAKE).precision, Precision::Bf16);
+        assert_eq!("AUTO".parse::<PrecisionChoice>().unwrap(), PrecisionChoice::Auto);
+        assert!("fp16".parse::<PrecisionChoice>().is_err());
+        assert!(cpu_bf16_flags("flags : avx512_bf16x").is_empty());
+    }
+}
