@@ -154,3 +154,56 @@ fn input_tensor_layout_and_normalisation() {
     assert_eq!("d".parse::<InputMode>().unwrap().channels(), 1);
     assert!("rgb-x".parse::<InputMode>().is_err());
 }
+
+/// The principal axis of a mask in SPEC's convention (counter-clockwise as seen, y down).
+fn mask_axis(mask: &ndarray::Array2<bool>) -> Option<f64> {
+    let pts: Vec<(f64, f64)> =
+        mask.indexed_iter().filter(|(_, &m)| m).map(|((r, c), _)| (c as f64, r as f64)).collect();
+    if pts.len() < 50 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for (x, y) in &pts {
+        sxx += (x - mx) * (x - mx);
+        syy += (y - my) * (y - my);
+        sxy += (x - mx) * (y - my);
+    }
+    // Elongated enough that the axis is well defined.
+    let (l1, l2) = {
+        let t = (sxx + syy) / 2.0;
+        let d = (((sxx - syy) / 2.0).powi(2) + sxy * sxy).sqrt();
+        (t + d, t - d)
+    };
+    (l1 > 2.0 * l2).then(|| -0.5 * (2.0 * sxy).atan2(sxx - syy))
+}
+
+#[test]
+fn rectangle_angles_turn_with_the_image_content() {
+    // Rotation only: the object's axis and every kept rectangle must turn by the same angle.
+    let aug = AugmentConfig { rotation: Rotation::Any { max_rad: std::f64::consts::PI }, ..AugmentConfig::none() };
+    let cfg = SynthConfig { min_objects: 1, max_objects: 1, ..SynthConfig::default() };
+    let mut checked = 0;
+    for i in 0..12 {
+        let s = render_scene(&cfg, i).unwrap().to_sample();
+        let crop = CropConfig { size: 224, ..CropConfig::default() };
+        let mask = s.mask.clone().expect("synthetic scenes have masks");
+        let plain = test_crop_with_mask(&s, &mask, &crop);
+        let Some(before) = mask_axis(&plain.mask) else { continue };
+        for seed in 0..4 {
+            let c = augmented_crop_with_mask(&s, &mask, &crop, &aug, &mut ChaCha8Rng::seed_from_u64(seed));
+            let Some(after) = mask_axis(&c.mask) else { continue };
+            let turn = after - before;
+            for r in &c.positives {
+                let orig = c.transform.rect_to_original(r);
+                let orig_crop = plain.transform.rect_to_crop(&orig);
+                let d = angle_diff_mod_pi(r.theta - orig_crop.theta, turn);
+                assert!(d < 4f64.to_radians(), "scene {i} seed {seed}: rect turned by {:.1} deg, object by {:.1} deg",
+                    (r.theta - orig_crop.theta).to_degrees(), turn.to_degrees());
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 20, "only {checked} rectangles checked");
+}

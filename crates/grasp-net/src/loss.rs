@@ -25,6 +25,18 @@ pub struct LossConfig {
     /// at the quality peaks only), and learning the regions themselves is slow.
     #[serde(default = "one")]
     pub positive_weight: f64,
+    /// Factor on the angle term (1 = the paper's equal weights). The angle term is a mean over
+    /// K = 18 class channels, so each channel's error counts 1/18 of a quality error; the shared
+    /// layers then learn where grasps are long before they learn how to turn the gripper.
+    #[serde(default = "one")]
+    pub angle_weight: f64,
+    /// The angle classes as a classification (the paper net): soft-target cross entropy of the
+    /// K logits against the normalised Gaussian label vector, over the pixels inside grasp
+    /// regions only, instead of smooth L1 on every pixel and channel. The decoder's arg-max and
+    /// parabola refinement read logits as they read label values (the log of a Gaussian is a
+    /// parabola), so inference is unchanged.
+    #[serde(default)]
+    pub angle_ce: bool,
 }
 
 fn one() -> f64 {
@@ -33,7 +45,7 @@ fn one() -> f64 {
 
 impl Default for LossConfig {
     fn default() -> Self {
-        Self { beta: 1.0, positive_weight: 1.0 }
+        Self { beta: 1.0, positive_weight: 1.0, angle_weight: 1.0, angle_ce: false }
     }
 }
 
@@ -104,12 +116,15 @@ pub fn multi_scale_loss(out: &NetOutput, targets: &[ScaleTargets], cfg: &LossCon
     for (s, (o, t)) in out.scales.iter().zip(targets).enumerate() {
         let wt = pixel_weights(&t.quality, o.quality.device(), cfg.positive_weight);
         let q = smooth_l1(&o.quality, &t.quality, wt.as_ref(), cfg.beta, "quality", s);
-        let a = angle_loss(o, t, wt.as_ref(), cfg.beta, s);
+        let a = match (&o.angle, &t.angle) {
+            (Some(logits), Some(target)) if cfg.angle_ce => soft_cross_entropy(logits, target),
+            _ => angle_loss(o, t, wt.as_ref(), cfg.beta, s),
+        };
         let w = smooth_l1(&o.width, &t.width, wt.as_ref(), cfg.beta, "width", s);
         quality.push(value(&q));
         angle.push(value(&a));
         width.push(value(&w));
-        let l = q + a + w;
+        let l = q + &a * cfg.angle_weight + w;
         total = Some(match total {
             None => l,
             Some(acc) => acc + l,
@@ -117,6 +132,18 @@ pub fn multi_scale_loss(out: &NetOutput, targets: &[ScaleTargets], cfg: &LossCon
     }
     let total = total.expect("a network output has at least one scale") / out.scales.len() as f64;
     LossParts { total, quality, angle, width }
+}
+
+/// Mean over the pixels with a label (`target` sums to more than 0 over the classes) of
+/// `-sum_k p_k log softmax(logits)_k`, `p` the label vector normalised to sum 1.
+fn soft_cross_entropy(logits: &Tensor, target: &Tensor) -> Tensor {
+    let target = target.to_device(logits.device()).to_kind(Kind::Float);
+    let logits = logits.to_kind(Kind::Float);
+    let total = target.sum_dim_intlist([1i64].as_slice(), true, Kind::Float);
+    let labelled = total.gt(0.0).to_kind(Kind::Float);
+    let p = &target / total.clamp_min(1e-12);
+    let per_pixel = -(p * logits.log_softmax(1, Kind::Float)).sum_dim_intlist([1i64].as_slice(), true, Kind::Float);
+    (per_pixel * &labelled).sum(Kind::Float) / labelled.sum(Kind::Float).clamp_min(1.0)
 }
 
 fn angle_loss(o: &ScaleOutput, t: &ScaleTargets, wt: Option<&Tensor>, beta: f64, s: usize) -> Tensor {

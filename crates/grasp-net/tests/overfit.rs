@@ -115,7 +115,7 @@ fn loss_is_zero_at_the_targets_and_uses_beta() {
     assert!((l4.quality[0] - expect4).abs() < 1e-6, "{} vs {expect4}", l4.quality[0]);
     assert!((l1.total.double_value(&[]) - expect1 / 3.0).abs() < 1e-6);
     // positive_weight 5: pixels with quality > 0 count five times, a weighted mean per term.
-    let l5 = multi_scale_loss(&shifted, &t, &LossConfig { beta: 1.0, positive_weight: 5.0 });
+    let l5 = multi_scale_loss(&shifted, &t, &LossConfig { positive_weight: 5.0, ..LossConfig::default() });
     let w = t[0].quality.gt(0.0).to_kind(Kind::Float) * 4.0 + 1.0;
     let expect5 =
         ((&diff - 0.5) * &w).sum(Kind::Float).double_value(&[]) / w.sum(Kind::Float).double_value(&[]);

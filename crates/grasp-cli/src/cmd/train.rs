@@ -81,6 +81,13 @@ pub struct Args {
     /// Loss weight of the pixels inside grasp regions relative to the rest (1 = the paper's mean).
     #[arg(long, value_name = "W")]
     pub positive_weight: Option<f64>,
+    /// Factor on the angle term of the loss (1 = the paper's equal weights).
+    #[arg(long, value_name = "W")]
+    pub angle_weight: Option<f64>,
+    /// Angle classes as a classification: soft-target cross entropy inside grasp regions instead
+    /// of smooth L1 on every pixel (`--angle-loss ce`), or the paper's smooth L1 (`l1`).
+    #[arg(long, value_name = "l1|ce")]
+    pub angle_loss: Option<String>,
     /// Channels at full size (the paper: 32); S/2 has twice, S/4 four times as many.
     #[arg(long, value_name = "C")]
     pub base_channels: Option<i64>,
@@ -219,6 +226,16 @@ pub fn config_from_args(a: &Args) -> Result<TrainConfig> {
     if let Some(v) = a.positive_weight {
         anyhow::ensure!(v.is_finite() && v > 0.0, "--positive-weight must be a positive number, got {v}");
         c.loss.positive_weight = v;
+    }
+    if let Some(v) = a.angle_weight {
+        anyhow::ensure!(v.is_finite() && v > 0.0, "--angle-weight must be a positive number, got {v}");
+        c.loss.angle_weight = v;
+    }
+    match a.angle_loss.as_deref() {
+        None => {}
+        Some("ce") => c.loss.angle_ce = true,
+        Some("l1") => c.loss.angle_ce = false,
+        Some(other) => anyhow::bail!("--angle-loss {other:?}: expected l1 or ce"),
     }
     if let Some(v) = a.base_channels {
         c.net.base_channels = v;
