@@ -292,10 +292,12 @@ impl TrainConfig {
         self
     }
 
-    /// A useful model in about ten minutes on a 2-core CPU (measured, see the report of issue 7):
-    /// the 224 px window (Jacquard: the whole image) resampled to 112 px, 480 synthetic scenes,
-    /// 18 epochs with the learning rate cut after 3 epochs without progress, strong augmentation,
-    /// bf16 mixed precision (1.75x faster than fp32 here, same success).
+    /// The quick recipe, measured on a 2-core CPU (docs/training.md has the table of what each
+    /// choice bought): the 224 px window (Jacquard: the whole image) resampled to 112 px, 480
+    /// synthetic scenes of one object each (as Cornell and Jacquard show), 12 epochs, a cosine
+    /// learning rate after a 5 % warm-up, mild augmentation (any angle, little zoom), grasp-region
+    /// pixels weighted 10x in the loss, `best` chosen by validation success. fp32 here; `grasp
+    /// train` turns `--precision auto` into bf16 where the hardware computes it natively.
     pub fn quick(dataset: DatasetKind) -> Self {
         let mut c = Self::paper(dataset);
         c.preset = Preset::Quick;
@@ -303,10 +305,15 @@ impl TrainConfig {
         c.size = 112;
         c.window_px = Some(if dataset == DatasetKind::Jacquard { 1024.0 } else { 224.0 });
         c.data.synth.count = 480;
-        c.epochs = 18;
+        c.data.synth.objects = (1, 1);
+        c.epochs = 12;
         c.lr_patience = 3;
-        c.augment = AugmentConfig::strong();
-        c.precision = Precision::Bf16;
+        c.lr_schedule = LrSchedule::Cosine;
+        c.warmup_frac = 0.05;
+        c.select_by = Selection::Success;
+        c.loss.positive_weight = 10.0;
+        c.augment = AugmentConfig::mild();
+        c.precision = Precision::Fp32;
         c
     }
 

@@ -95,7 +95,7 @@ pub struct Args {
     /// 0.5-1, shift, flip), mild (any angle, zoom 0.85-1, shift, flip) or none.
     #[arg(long, value_name = "NAME")]
     pub augment: Option<String>,
-    /// Objects per synthetic scene, `N` or `MIN-MAX` (default 1-4; Cornell shows one).
+    /// Objects per synthetic scene, `N` or `MIN-MAX` (default: the preset's, quick 1, paper 1-4).
     #[arg(long, value_name = "N|MIN-MAX")]
     pub synthetic_objects: Option<String>,
     #[arg(long, default_value = "cpu")]
