@@ -253,17 +253,19 @@ fn run_cols(v: &[f32], rows: usize, cols: usize, window: usize, op: fn(f32, f32)
     let r = window / 2;
     let padded = rows + 2 * r;
     let reach = r.min(rows - 1).max(1);
+    // A 1-row pass (a 2-row image at half resolution) has no second row: extend it flat.
+    let step = reach.min(rows - 1);
     let row = |i: usize| &v[i * cols..(i + 1) * cols];
     let mut line = vec![0f32; padded * cols];
     for k in 0..padded {
         let dst = &mut line[k * cols..(k + 1) * cols];
         if k < r {
-            let (a, b) = (row(0), row(reach));
+            let (a, b) = (row(0), row(step));
             for c in 0..cols {
                 dst[c] = a[c] - (b[c] - a[c]) / reach as f32 * (r - k) as f32;
             }
         } else if k - r >= rows {
-            let (a, b) = (row(rows - 1), row(rows - 1 - reach));
+            let (a, b) = (row(rows - 1), row(rows - 1 - step));
             for c in 0..cols {
                 dst[c] = a[c] + (a[c] - b[c]) / reach as f32 * (k - r - (rows - 1)) as f32;
             }

@@ -93,3 +93,22 @@ fn jacquard_malformed_grasps() {
     assert!(s.mask.is_none());
     assert_eq!(stats(DatasetFormat::Jacquard, tmp.path()).unwrap().dropped_nan_grasps, 1);
 }
+
+/// Issue 14, case 3: images 1 to 3 rows (or columns) high went through the table estimate's
+/// half-resolution pass with a single row and panicked in every command.
+#[test]
+fn images_of_two_rows_or_columns_crop_without_a_panic() {
+    for (rows, cols) in [(2, 40), (40, 2), (2, 2), (3, 3), (1, 9), (2, 640)] {
+        let tmp = TempDir::new(&format!("errors-thin-{rows}x{cols}"));
+        let dir = tmp.path().join("01");
+        cornell_sample(&dir, "pcd0100", rows, cols);
+        let ds = open(DatasetFormat::Cornell, tmp.path()).unwrap();
+        let sample = ds.get(0).unwrap();
+        let mask = sample.object_mask();
+        assert_eq!(mask.dim(), (rows, cols));
+        let h = grasp_dataset::height_above_table(&Array2::from_elem((rows, cols), 0.7f32));
+        assert!(h.iter().all(|v| v.is_finite()), "{rows}x{cols}");
+        let crop = grasp_dataset::test_crop(&sample, &grasp_dataset::CropConfig::default());
+        assert!(crop.depth.iter().all(|v| v.is_finite()), "{rows}x{cols}");
+    }
+}
