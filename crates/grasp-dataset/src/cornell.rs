@@ -137,6 +137,7 @@ impl CornellDataset {
         };
         self.nan.report(&pos_path, pos.dropped_nan);
         self.nan.report(&neg_path, neg.dropped_nan);
+        self.nan.warn(&pos_path, crate::dataset::labels_warning(pos.rects.len()));
         Ok((pos, neg))
     }
 
@@ -151,6 +152,7 @@ impl CornellDataset {
         let tiff = self.depth_path(index);
         if tiff.is_file() {
             let mut d = io::read_depth_tiff(&tiff)?;
+            self.nan.warn(&tiff, crate::dataset::depth_warning(&d));
             inpaint::inpaint_depth(&mut d);
             return Ok((d, tiff));
         }
@@ -162,6 +164,7 @@ impl CornellDataset {
             });
         }
         let mut d = pcd::parse_pcd_depth(&read_bytes(&cloud, "point cloud")?, &cloud, rows, cols)?;
+        self.nan.warn(&cloud, crate::dataset::depth_warning(&d));
         inpaint::inpaint_depth(&mut d);
         if self.options.write_depth_tiff {
             io::write_depth_tiff(&tiff, &d)?;

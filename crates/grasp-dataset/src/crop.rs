@@ -49,7 +49,31 @@ impl Default for CropConfig {
     }
 }
 
+/// Largest crop side accepted (pixels): 16 times the paper's 224, far above any real use; a typo
+/// such as `--crop-size 100000` would otherwise ask for tens of gigabytes.
+pub const MAX_CROP_SIZE_PX: usize = 4096;
+
 impl CropConfig {
+    /// Refuses sizes that cannot be meant: a side of 0 or above [`MAX_CROP_SIZE_PX`], a window
+    /// that is not a positive number of pixels (at most 16 times the largest crop).
+    pub fn validate(&self) -> Result<(), crate::DatasetError> {
+        if self.size == 0 || self.size > MAX_CROP_SIZE_PX {
+            return Err(crate::DatasetError::InvalidArgument(format!(
+                "crop size {} px is out of range: expected 1 to {MAX_CROP_SIZE_PX}",
+                self.size
+            )));
+        }
+        if let Some(w) = self.window_px {
+            let max = 16.0 * MAX_CROP_SIZE_PX as f64;
+            if !(w.is_finite() && w > 0.0 && w <= max) {
+                return Err(crate::DatasetError::InvalidArgument(format!(
+                    "crop window {w} px is out of range: expected a number in (0, {max}]"
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// The anchors' window for each data set at output size `size`: Cornell 1:1, Jacquard the
     /// whole 1024 px image.
     pub fn for_format(format: crate::DatasetFormat, size: usize) -> Self {

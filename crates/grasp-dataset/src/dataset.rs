@@ -111,7 +111,7 @@ pub(crate) fn read_bytes(path: &Path, what: &'static str) -> Result<Vec<u8>, Dat
 /// expected, so this is a note on stderr, never an error).
 #[derive(Debug, Default)]
 pub(crate) struct NanReporter {
-    seen: std::sync::Mutex<std::collections::HashSet<std::path::PathBuf>>,
+    seen: std::sync::Mutex<std::collections::HashSet<(std::path::PathBuf, &'static str)>>,
 }
 
 impl NanReporter {
@@ -119,11 +119,37 @@ impl NanReporter {
         if dropped == 0 {
             return;
         }
-        let mut seen = self.seen.lock().unwrap_or_else(|p| p.into_inner());
-        if seen.insert(path.to_path_buf()) {
+        if self.first_time(path, "nan") {
             eprintln!("note: {}: dropped {dropped} rectangle(s) with NaN corners", path.display());
         }
     }
+
+    /// A sample that is used although it cannot teach or test anything ([`depth_warning`],
+    /// [`labels_warning`]): a warning on stderr, once per file.
+    pub(crate) fn warn(&self, path: &Path, warning: Option<String>) {
+        if let Some(w) = warning {
+            if self.first_time(path, "warning") {
+                eprintln!("warning: {}: {w}", path.display());
+            }
+        }
+    }
+
+    fn first_time(&self, path: &Path, kind: &'static str) -> bool {
+        self.seen.lock().unwrap_or_else(|p| p.into_inner()).insert((path.to_path_buf(), kind))
+    }
+}
+
+/// What is wrong with a depth image (before inpainting) that has no valid pixel: all NaN, 0 or
+/// Jacquard's -1. Inpainting would turn it into a flat fake, so it is worth a word.
+pub fn depth_warning(depth: &ndarray::Array2<f32>) -> Option<String> {
+    depth.iter().all(|&v| crate::inpaint::is_hole(v)).then(|| {
+        "the image has no depth (every pixel is NaN, 0 or -1): it is used with a flat made-up depth".into()
+    })
+}
+
+/// A sample without a single positive rectangle (an empty `cpos.txt` or `grasps.txt`).
+pub fn labels_warning(positives: usize) -> Option<String> {
+    (positives == 0).then(|| "the image has no grasp rectangle: it only teaches where not to grasp".into())
 }
 
 pub(crate) fn check_same_size(

@@ -1,7 +1,7 @@
 //! Image and depth file reading and atomic writing.
 use crate::DatasetError;
 use ndarray::{Array2, Array3};
-use std::io::{BufReader, BufWriter, Write};
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 /// An RGB PNG (or any 8-bit image the `image` crate reads) as `(rows, cols, 3)`.
@@ -23,28 +23,18 @@ pub fn read_mask(path: &Path) -> Result<Array2<bool>, DatasetError> {
     Array2::from_shape_vec((rows as usize, cols as usize), data).map_err(|e| DatasetError::image(path, e))
 }
 
-/// A single-channel depth TIFF. float32/float64 are taken as metres; 16-bit integers as
-/// millimetres (the usual raw sensor format).
+/// Metres per unit of integer depth files that say nothing else: millimetres, the usual raw
+/// sensor format (RealSense, Kinect).
+pub const INTEGER_DEPTH_SCALE_M: f64 = 0.001;
+
+/// A single-channel depth image (float32/float64 TIFF in metres; uint16/uint32 TIFF or uint16
+/// PNG in millimetres), read by [`robot_pose::DepthFile`], the one depth reader of every command.
 pub fn read_depth_tiff(path: &Path) -> Result<Array2<f32>, DatasetError> {
-    use tiff::decoder::{Decoder, DecodingResult, Limits};
-    let file = std::fs::File::open(path).map_err(|e| DatasetError::io(path, e))?;
-    let err = |e: tiff::TiffError| DatasetError::image(path, e);
-    let mut dec = Decoder::new(BufReader::new(file)).map_err(err)?.with_limits(Limits::unlimited());
-    let (cols, rows) = dec.dimensions().map_err(err)?;
-    let (rows, cols) = (rows as usize, cols as usize);
-    let data: Vec<f32> = match dec.read_image().map_err(err)? {
-        DecodingResult::F32(v) => v,
-        DecodingResult::F64(v) => v.into_iter().map(|x| x as f32).collect(),
-        DecodingResult::U16(v) => v.into_iter().map(|x| f32::from(x) / 1000.0).collect(),
-        _ => return Err(DatasetError::image(path, "expected a float32, float64 or uint16 depth image")),
-    };
-    if data.len() != rows * cols {
-        return Err(DatasetError::image(
-            path,
-            format!("{} values for a {rows}x{cols} image: expected one channel", data.len()),
-        ));
-    }
-    Array2::from_shape_vec((rows, cols), data).map_err(|e| DatasetError::image(path, e))
+    let img = robot_pose::DepthFile::read(path)
+        .and_then(|f| f.into_metres(Some(INTEGER_DEPTH_SCALE_M)))
+        .map_err(|e| DatasetError::image(path, e))?;
+    let (rows, cols) = (img.height_px() as usize, img.width_px() as usize);
+    Array2::from_shape_vec((rows, cols), img.depth_m().to_vec()).map_err(|e| DatasetError::image(path, e))
 }
 
 /// Writes `path` through a temporary file in the same folder and a rename, so readers never see a
@@ -105,11 +95,25 @@ fn write_png(
 ) -> Result<(), DatasetError> {
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
     use image::ImageEncoder;
+    check_png_name(path)?;
     write_atomic(path, |w| {
         PngEncoder::new_with_quality(w, CompressionType::Fast, FilterType::Adaptive)
             .write_image(data, cols as u32, rows as u32, color)
             .map_err(|e| e.to_string())
     })
+}
+
+/// Image writers write PNG only: a name ending otherwise (`x.jpg`) would hold PNG bytes under a
+/// lying extension, so it is refused.
+pub fn check_png_name(path: &Path) -> Result<(), DatasetError> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    if ext != "png" {
+        return Err(DatasetError::image(
+            path,
+            format!("images are written as PNG: name the file .png (got {:?})", ext),
+        ));
+    }
+    Ok(())
 }
 
 /// Writes a text file atomically.

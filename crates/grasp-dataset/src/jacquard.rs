@@ -90,6 +90,7 @@ impl JacquardDataset {
         let p = self.grasps_path(index);
         let parsed = parse_jacquard_grasps(&read_bytes(&p, "grasps (grasps.txt)")?, &p)?;
         self.nan.report(&p, parsed.dropped_nan);
+        self.nan.warn(&p, crate::dataset::labels_warning(parsed.rects.len()));
         Ok(parsed)
     }
 }
@@ -108,6 +109,7 @@ impl Dataset for JacquardDataset {
             return Err(DatasetError::MissingFile { path: depth_path, what: "depth TIFF" });
         }
         let mut depth = io::read_depth_tiff(&depth_path)?;
+        self.nan.warn(&depth_path, crate::dataset::depth_warning(&depth));
         check_same_size(&rgb, &rgb_path, depth.dim(), &depth_path)?;
         inpaint::inpaint_depth(&mut depth);
         let mask = read_optional_mask(&self.path(index, "mask.png"), &rgb, &rgb_path)?;

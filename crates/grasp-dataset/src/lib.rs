@@ -33,8 +33,10 @@ pub use affine::Affine;
 pub use augment::{augmented_crop, augmented_crop_with_mask, AugmentConfig, Rotation};
 pub use cache::{default_cache_budget, CachedDataset, CachedSample};
 pub use cornell::{CornellDataset, CornellOptions};
-pub use crop::{test_crop, test_crop_with_mask, CropConfig, CropMode, CropTransform, CroppedSample};
-pub use dataset::{open, Dataset, DatasetFormat};
+pub use crop::{
+    test_crop, test_crop_with_mask, CropConfig, CropMode, CropTransform, CroppedSample, MAX_CROP_SIZE_PX,
+};
+pub use dataset::{depth_warning, labels_warning, open, Dataset, DatasetFormat};
 pub use error::DatasetError;
 pub use input::{to_input, write_input, InputMode};
 pub use jacquard::{JacquardDataset, JacquardDepth, JacquardOptions};

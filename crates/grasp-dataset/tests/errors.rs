@@ -112,3 +112,36 @@ fn images_of_two_rows_or_columns_crop_without_a_panic() {
         assert!(crop.depth.iter().all(|v| v.is_finite()), "{rows}x{cols}");
     }
 }
+
+/// Issue 14, case 12: `predict --depth` refused a 16-bit PNG that `pose` accepts. The data sets,
+/// predict and pose read depth with one reader (`robot_pose::DepthFile`): the same files work.
+#[test]
+fn depth_is_read_from_float_tiff_and_16_bit_png_alike() {
+    let tmp = TempDir::new("errors-depth-formats");
+    let png = tmp.path().join("d.png");
+    let raw: Vec<u16> = vec![700, 0, 1450, 800, 900, 1000];
+    image::ImageBuffer::<image::Luma<u16>, _>::from_raw(3, 2, raw).unwrap().save(&png).unwrap();
+    let d = grasp_dataset::io::read_depth_tiff(&png).unwrap();
+    assert_eq!(d.dim(), (2, 3));
+    assert!((d[(0, 2)] - 1.45).abs() < 1e-6, "{d:?}");
+    let tiff = tmp.path().join("d.tiff");
+    write_depth_tiff(&tiff, &Array2::from_elem((2, 3), 1.4465f32)).unwrap();
+    assert_eq!(grasp_dataset::io::read_depth_tiff(&tiff).unwrap()[(1, 1)], 1.4465);
+    let e = grasp_dataset::io::read_depth_tiff(&tmp.path().join("d.jpg")).unwrap_err().to_string();
+    assert!(e.contains("d.jpg") && e.contains("unknown file type"), "{e}");
+}
+
+/// Issue 14, case 14: an image without depth or without a grasp is flagged, not used silently.
+#[test]
+fn images_without_depth_or_grasps_are_flagged() {
+    use grasp_dataset::{depth_warning, labels_warning};
+    for bad in [f32::NAN, -1.0, 0.0] {
+        let w = depth_warning(&Array2::from_elem((3, 4), bad)).expect("no depth must be flagged");
+        assert!(w.contains("no depth"), "{w}");
+    }
+    let mut one_valid = Array2::from_elem((3, 4), -1.0f32);
+    one_valid[(1, 1)] = 0.8;
+    assert_eq!(depth_warning(&one_valid), None);
+    assert!(labels_warning(0).unwrap().contains("no grasp"));
+    assert_eq!(labels_warning(2), None);
+}

@@ -1,13 +1,15 @@
-//! Checkpoints: the weights as safetensors (`NAME.safetensors`, every var-store variable under its
-//! `nn::Path` name), for `last` also the Adam moments (`NAME.optim.safetensors`), and a JSON
-//! sidecar `NAME.json` ([`CheckpointMeta`]) with the full configuration, the code version, the
-//! schedule and the hashes of the tensor files. Every file is written atomically and the sidecar
-//! last, so a reader sees either the old or the new checkpoint; the hashes catch a mix of the two
-//! (a run killed between renames) and truncated files.
+//! Checkpoints: the weights as safetensors (every var-store variable under its `nn::Path` name),
+//! for `last` also the Adam moments, and a JSON sidecar `NAME.json` ([`CheckpointMeta`]) with the
+//! full configuration, the code version, the schedule and the names and hashes of the tensor
+//! files. A save switches the checkpoint as one unit: tensors under new names
+//! (`NAME.gNNNNNN.safetensors`, see [`crate::ckfiles`]), then the atomic rename of the sidecar
+//! that names them, then the deletion of the old files; a reader (or `--resume`) always sees a
+//! complete checkpoint, the old or the new. The hashes catch files changed or truncated later.
 use crate::adam::Adam;
 use crate::config::TrainConfig;
 use crate::error::{Result, TrainError};
-use crate::fsutil::{file_hash, read_json, write_json, write_via_temp};
+use crate::ckfiles;
+use crate::fsutil::{fault_point, file_hash, read_json, write_json, write_via_temp};
 use crate::schedule::Plateau;
 use grasp_dataset::CropConfig;
 use grasp_labels::{DecodeConfig, EncodeConfig};
@@ -65,11 +67,12 @@ pub fn sidecar_path(path: &Path) -> PathBuf {
         let dir = if inner.is_dir() { inner } else { path.to_path_buf() };
         return dir.join("best.json");
     }
-    let s = path.to_string_lossy();
-    if let Some(stem) = s.strip_suffix(".optim.safetensors") {
-        return PathBuf::from(format!("{stem}.json"));
+    // `last.g000003.optim.safetensors`, `best.safetensors` and `best.json` all mean `best.json`.
+    let file = path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
+    match ckfiles::checkpoint_name(&file) {
+        Some(name) => path.with_file_name(format!("{name}.json")),
+        None => path.with_extension("json"),
     }
-    path.with_extension("json")
 }
 
 fn named_cpu(vs: &VarStore) -> Vec<(String, Tensor)> {
@@ -87,8 +90,9 @@ fn write_tensors(path: &Path, tensors: &[(String, Tensor)]) -> Result<String> {
     file_hash(path)
 }
 
-/// Writes `dir/NAME.safetensors` (+ `NAME.optim.safetensors` when `adam` is given) and then the
-/// sidecar `dir/NAME.json` with the file names and hashes filled in. Returns the sidecar path.
+/// Saves checkpoint `name` into `dir` as one unit (see the module doc): the tensors of a new
+/// generation (+ the optimizer file when `adam` is given), then the sidecar `dir/NAME.json` with
+/// their names and hashes, then the removal of the files it no longer names. Returns the sidecar.
 pub fn save(
     dir: &Path,
     name: &str,
@@ -97,11 +101,12 @@ pub fn save(
     mut meta: CheckpointMeta,
 ) -> Result<PathBuf> {
     std::fs::create_dir_all(dir).map_err(|e| TrainError::io(dir, e))?;
-    meta.weights_file = format!("{name}.safetensors");
+    let generation = ckfiles::next_generation(dir, name)?;
+    meta.weights_file = ckfiles::generation_file(name, generation, false);
     meta.weights_hash = write_tensors(&dir.join(&meta.weights_file), &named_cpu(vs))?;
     (meta.optimizer_file, meta.optimizer_hash) = match adam {
         Some(a) => {
-            let file = format!("{name}.optim.safetensors");
+            let file = ckfiles::generation_file(name, generation, true);
             let state: Vec<(String, Tensor)> =
                 a.state().into_iter().map(|(k, t)| (k, t.to_device(Device::Cpu).contiguous())).collect();
             let hash = write_tensors(&dir.join(&file), &state)?;
@@ -111,8 +116,12 @@ pub fn save(
     };
     meta.created_unix_s =
         std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    fault_point(&format!("save {name}: tensors written"));
     let sidecar = dir.join(format!("{name}.json"));
     write_json(&sidecar, &meta)?;
+    fault_point(&format!("save {name}: switched"));
+    ckfiles::remove_unnamed(dir, name)?;
+    fault_point(&format!("save {name}: old files removed"));
     Ok(sidecar)
 }
 
@@ -149,6 +158,8 @@ impl Checkpoint {
                 ),
             ));
         }
+        // Checked before any tensor is touched: an edited sidecar must not reach libtorch.
+        crate::predictor::check_settings(&meta.net, &meta.crop, meta.config.input, &meta.decode).map_err(|e| TrainError::checkpoint(&sidecar, format!("the sidecar's settings do not fit together: {e}")))?;
         let dir = sidecar.parent().unwrap_or(Path::new(".")).to_path_buf();
         let check = |file: &str, hash: &str, what: &str| -> Result<PathBuf> {
             let p = dir.join(file);

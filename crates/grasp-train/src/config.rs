@@ -362,6 +362,7 @@ impl TrainConfig {
         let bad = |m: String| Err(TrainError::Config(m));
         self.net.validate()?;
         self.net.check_input_size(self.size as i64)?;
+        self.crop_config().validate()?;
         if self.net.input_channels != self.input.channels() as i64 {
             return bad(format!(
                 "the network takes {} input channels but --input {} gives {}",

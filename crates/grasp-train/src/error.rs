@@ -38,6 +38,15 @@ pub enum TrainError {
                      None => "no checkpoint had been written yet".to_string() }
     )]
     StepFailed { epoch: usize, batch: usize, message: String, kept: Option<PathBuf> },
+    /// Another live process trains into the same run folder (it holds `path`).
+    #[error(
+        "{}: another `grasp train` is running in this folder ({holder}); wait for it to end or choose another --out",
+        path.display()
+    )]
+    RunBusy { path: PathBuf, holder: String },
+    /// libtorch refused the forward pass of inference (predict, eval).
+    #[error("libtorch failed in the forward pass: {0}")]
+    Inference(String),
     #[error("{}: cannot write the plot: {message}", path.display())]
     Plot { path: PathBuf, message: String },
     #[error("{}: cannot write the image: {message}", path.display())]

@@ -1,7 +1,29 @@
 //! Atomic file writes (a temporary file in the same folder, then a rename) and file hashes.
 use crate::error::{Result, TrainError};
 use std::io::Write;
+use std::cell::RefCell;
 use std::path::{Path, PathBuf};
+
+thread_local! {
+    static FAULT_HOOK: RefCell<Option<Box<dyn Fn(&str)>>> = const { RefCell::new(None) };
+}
+
+/// Test support: calls `hook` with the name of each step of a checkpoint save (and each atomic
+/// write) made on this thread, so that a test can stop the process there (panic, or wait to be
+/// killed) and check what the files on disk then allow. `None` removes it.
+#[doc(hidden)]
+pub fn set_fault_hook(hook: Option<Box<dyn Fn(&str)>>) {
+    FAULT_HOOK.with(|h| *h.borrow_mut() = hook);
+}
+
+/// A point where a kill leaves a distinct state on disk; see [`set_fault_hook`].
+pub(crate) fn fault_point(step: &str) {
+    FAULT_HOOK.with(|h| {
+        if let Some(f) = h.borrow().as_ref() {
+            f(step);
+        }
+    });
+}
 
 /// The temporary path beside `path` that an atomic write goes through.
 pub fn temp_beside(path: &Path) -> PathBuf {
@@ -21,7 +43,15 @@ pub fn write_via_temp(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> R
         if let Ok(f) = std::fs::File::open(&tmp) {
             let _ = f.sync_all();
         }
-        std::fs::rename(&tmp, path).map_err(|e| TrainError::io(path, e))
+        fault_point(&format!("temp written: {}", tmp.display()));
+        std::fs::rename(&tmp, path).map_err(|e| TrainError::io(path, e))?;
+        // The rename is atomic for a killed process; syncing the folder also keeps it on power loss.
+        if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+            if let Ok(d) = std::fs::File::open(dir) {
+                let _ = d.sync_all();
+            }
+        }
+        Ok(())
     });
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);

@@ -6,8 +6,10 @@
 //! DIR/log.jsonl                   one EpochRecord per completed epoch
 //! DIR/data/                       the generated synthetic set (--dataset synthetic without --path)
 //! DIR/data-extra/synth-.../       the extra synthetic scenes of --extra-synthetic N
-//! DIR/checkpoints/last.{safetensors,optim.safetensors,json}   after every epoch (resume point)
-//! DIR/checkpoints/best.{safetensors,json}                     lowest validation loss so far
+//! DIR/train.lock                  locked by the training process (one run per folder)
+//! DIR/checkpoints/last.json + last.gNNNNNN.{safetensors,optim.safetensors}   after every epoch
+//!                                 (the resume point; the sidecar names its generation's files)
+//! DIR/checkpoints/best.json + best.gNNNNNN.safetensors        lowest validation loss so far
 //! DIR/eval/eval.json              final evaluation of `best` on the test part (EvalReport)
 //! DIR/eval/report.md              the report: tables of both sweeps, false-positive checks
 //! DIR/eval/jaccard_sweep.png      success vs Jaccard threshold (fig. 9 style)
@@ -58,9 +60,6 @@ impl RunLayout {
     }
     pub fn best(&self) -> PathBuf {
         self.checkpoints().join("best.json")
-    }
-    pub fn best_weights(&self) -> PathBuf {
-        self.checkpoints().join("best.safetensors")
     }
     pub fn eval_dir(&self) -> PathBuf {
         self.root.join("eval")

@@ -35,6 +35,7 @@
 pub mod adam;
 pub mod bench;
 pub mod checkpoint;
+pub mod ckfiles;
 mod config;
 pub mod cv;
 pub mod data;
@@ -43,6 +44,7 @@ mod error;
 pub mod eval;
 pub mod export;
 mod fsutil;
+mod guard;
 pub mod layout;
 pub mod log;
 pub mod plots;
@@ -50,11 +52,14 @@ pub mod predict;
 pub mod predictor;
 pub mod report;
 mod run_eval;
+mod runlock;
 pub mod schedule;
 mod train;
 
 pub use bench::{bench_train, BenchTrainConfig, BenchTrainReport};
 pub use checkpoint::{Checkpoint, CheckpointMeta};
+#[doc(hidden)]
+pub use fsutil::set_fault_hook;
 pub use config::{
     AdamConfig, DataConfig, DatasetKind, DeviceKind, Fold, LrSchedule, Preset, Selection, SplitKind,
     SynthSpec, TrainConfig,

@@ -53,6 +53,7 @@ fn render(
 }
 
 pub(crate) fn write_png(path: &Path, size: (u32, u32), rgb: Vec<u8>) -> Result<()> {
+    grasp_dataset::io::check_png_name(path)?;
     let img = image::RgbImage::from_raw(size.0, size.1, rgb).ok_or_else(|| perr(path, "buffer size"))?;
     let mut bytes = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)

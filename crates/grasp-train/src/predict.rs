@@ -129,7 +129,9 @@ pub fn predict_files(req: &PredictRequest) -> Result<PredictOutput> {
     if let Some(cal) = &req.calibration {
         let camera = CameraIntrinsics::from_camera_info_yaml(&cal.camera_info)?;
         let robot_from_camera = robot_pose::load_robot_from_camera(&cal.robot_from_camera)?;
-        let depth = DepthImage::load(&req.depth, None)?;
+        // The depth as read (holes kept), integers in millimetres as for the network's input.
+        let depth = robot_pose::DepthFile::read(&req.depth)?
+            .into_metres(Some(grasp_dataset::io::INTEGER_DEPTH_SCALE_M))?;
         let image_grasps: Vec<ImageGrasp> =
             pred.grasps.iter().map(|g| ImageGrasp::from_rect(&g.rect)).collect();
         let poses = robot_pose::try_poses_for_grasps(

@@ -68,6 +68,7 @@ impl Predictor {
         device: Device,
         precision: Precision,
     ) -> Result<Self> {
+        check_settings(net, &crop, input, &decode)?;
         let model = InferenceModel::from_trained(vs, net, device, precision)?;
         Ok(Self { model, net: net.clone(), crop, input, decode, device, precision })
     }
@@ -84,10 +85,15 @@ impl Predictor {
         self.model.forward(x)
     }
 
+    /// The forward pass and the maps on the CPU, a libtorch error returned as
+    /// [`crate::TrainError::Inference`] (no C++ stack on screen).
+    pub(crate) fn output_maps(&self, x: &tch::Tensor) -> Result<OutputMaps> {
+        crate::guard::catch_torch(|| OutputMaps::new(&self.forward(x))).map_err(crate::TrainError::Inference)
+    }
+
     /// Grasps (original pixels) of prepared items, batched as given.
     pub fn predict_items(&self, items: &[Item]) -> Result<Vec<Vec<Grasp>>> {
-        let out = self.forward(&input_tensor(items, self.device));
-        let maps = OutputMaps::new(&out);
+        let maps = self.output_maps(&input_tensor(items, self.device))?;
         items
             .iter()
             .enumerate()
@@ -107,11 +113,40 @@ impl Predictor {
             self.crop.size as i64,
             self.crop.size as i64,
         ]);
-        let out = self.forward(&x);
-        let maps = OutputMaps::new(&out);
+        let maps = self.output_maps(&x)?;
         let grasps = to_original(&maps.decode(0, self.net.model, &self.decode)?, &cropped.transform);
         Ok(SamplePrediction { grasps, quality: maps.quality(0).to_owned(), transform: cropped.transform })
     }
+}
+
+/// The settings a network is used with must agree with it before the first forward pass; a
+/// hand-edited sidecar (another input mode, crop size 0, 9 angle bins for an 18-bin net) would
+/// otherwise fail inside libtorch or decode nonsense.
+pub fn check_settings(net: &NetConfig, crop: &CropConfig, input: InputMode, decode: &DecodeConfig) -> Result<()> {
+    let bad = |m: String| Err(crate::error::TrainError::Config(m));
+    net.validate()?;
+    crop.validate()?;
+    net.check_input_size(crop.size as i64)?;
+    if net.input_channels != input.channels() as i64 {
+        return bad(format!(
+            "the network takes {} input channels but input mode {input} gives {}",
+            net.input_channels,
+            input.channels()
+        ));
+    }
+    if net.model == ModelKind::Paper && decode.angle_bins as i64 != net.angle_bins {
+        return bad(format!(
+            "the decoder expects {} angle bins but the network has {}",
+            decode.angle_bins, net.angle_bins
+        ));
+    }
+    if !(decode.width_max_px.is_finite() && decode.width_max_px > 0.0) {
+        return bad(format!("width_max_px must be a positive number, got {}", decode.width_max_px));
+    }
+    if decode.top_n == 0 {
+        return bad("top_n must be at least 1".into());
+    }
+    Ok(())
 }
 
 /// Grasps from crop pixels to original pixels.
@@ -183,5 +218,44 @@ impl OutputMaps {
             _ => return Err(crate::TrainError::Config("the network output has no angle maps".into())),
         };
         grasps.map_err(|e| crate::TrainError::Config(format!("decoding the network output: {e}")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn predictor(input: InputMode, size: usize, bins: usize) -> Result<Predictor> {
+        let vs = VarStore::new(Device::Cpu);
+        let mut net = NetConfig::paper(4);
+        net.base_channels = 8;
+        let _model = grasp_net::try_build(&vs.root(), &net)?;
+        let crop = CropConfig { size, ..CropConfig::default() };
+        let decode = DecodeConfig { angle_bins: bins, ..DecodeConfig::new(size) };
+        Predictor::new(&vs, &net, crop, input, decode, Device::Cpu, Precision::Fp32)
+    }
+
+    /// Issue 14, case 7: a libtorch failure in inference is an error, not a panic with a C++ stack.
+    #[test]
+    fn a_libtorch_failure_in_the_forward_pass_is_an_error() {
+        let p = predictor(InputMode::Rgbd, 32, 18).unwrap();
+        let x = tch::Tensor::zeros([1, 3, 32, 32], (tch::Kind::Float, Device::Cpu));
+        let e = p.output_maps(&x).err().expect("3 channels into a 4-channel net must fail");
+        assert!(matches!(e, crate::TrainError::Inference(_)), "{e}");
+        assert!(!e.to_string().contains('\n'), "{e}");
+    }
+
+    /// Issue 14, cases 5 and 11: settings that do not fit the network are refused up front.
+    #[test]
+    fn settings_that_do_not_fit_the_network_are_refused() {
+        for (input, size, bins, want) in [
+            (InputMode::Rgb, 32, 18, "input channels"),
+            (InputMode::Rgbd, 0, 18, "crop size 0"),
+            (InputMode::Rgbd, 100_000, 18, "out of range"),
+            (InputMode::Rgbd, 32, 9, "angle bins"),
+        ] {
+            let e = predictor(input, size, bins).err().expect(want).to_string();
+            assert!(e.contains(want), "{e}");
+        }
     }
 }

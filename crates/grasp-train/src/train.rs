@@ -7,6 +7,7 @@ use crate::data::{input_tensor, loader, prepare, target_tensors, ItemMaker};
 use crate::engine::{Engine, StepLoss};
 use crate::error::{Result, TrainError};
 use crate::eval::EvalReport;
+use crate::guard::panic_message;
 use crate::layout::RunLayout;
 use crate::log::{self, EpochRecord};
 use crate::run_eval::{final_evaluation, validate, write_split};
@@ -185,6 +186,9 @@ pub fn train_with(
     cfg.validate()?;
     let layout = RunLayout::new(&cfg.out);
     std::fs::create_dir_all(&layout.root).map_err(|e| TrainError::io(&layout.root, e))?;
+    // One process per run folder; then what a killed earlier run left half-written goes.
+    let _lock = crate::runlock::RunLock::acquire(&layout.root)?;
+    crate::ckfiles::remove_stale(&layout.checkpoints())?;
     if let Some(t) = cfg.threads {
         tch::set_num_threads(t.max(1) as i32);
     }
@@ -385,6 +389,8 @@ pub fn train_with(
             rec.best = true;
         }
         rec.epoch_s = t0.elapsed().as_secs_f64();
+        // The log first: a kill before `last` switches is cut back to `last`'s epoch on resume.
+        log::append(&layout.log(), &rec)?;
         if rec.best {
             checkpoint::save(
                 &layout.checkpoints(),
@@ -401,7 +407,6 @@ pub fn train_with(
             Some(&engine.adam),
             meta(cfg, "last", epoch + 1, Some(&rec), &st, engine.adam.step_count()),
         )?;
-        log::append(&layout.log(), &rec)?;
         obs.on_epoch(&rec);
         history.push(rec);
     }
@@ -429,15 +434,4 @@ pub fn train_with(
     outcome.wall_s = wall.elapsed().as_secs_f64();
     crate::fsutil::write_json(&layout.root.join("outcome.json"), &outcome)?;
     Ok(outcome)
-}
-
-/// The text of a caught panic (tch turns libtorch errors into panics).
-fn panic_message(payload: &Box<dyn std::any::Any + Send>) -> String {
-    let text = payload
-        .downcast_ref::<String>()
-        .cloned()
-        .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
-        .unwrap_or_else(|| "unknown error".into());
-    // libtorch appends its C++ stack; the first line says what happened.
-    text.lines().next().unwrap_or("").to_string()
 }

@@ -30,8 +30,8 @@ fn resume_gives_the_same_weights_as_an_uninterrupted_run() {
     let resumed =
         train_with(&tiny(dir.path(), "parts", 3), &TrainOptions { resume: true }, &mut Silent).unwrap();
     assert_eq!(resumed.resumed_from_epoch, Some(1));
-    let a = weights(&dir.path().join("full/checkpoints/last.safetensors"));
-    let b = weights(&dir.path().join("parts/checkpoints/last.safetensors"));
+    let a = weights(&Checkpoint::open(&full.last_checkpoint).unwrap().weights);
+    let b = weights(&Checkpoint::open(&resumed.last_checkpoint).unwrap().weights);
     assert_eq!(a.len(), b.len());
     let mut max_diff = 0f64;
     for (k, t) in &a {

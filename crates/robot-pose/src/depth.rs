@@ -31,42 +31,22 @@ impl DepthImage {
         Self::from_metres(width_px, height_px, depth_m)
     }
 
-    /// Reads a float32 TIFF (metres, or units times `depth_scale_m` when given) or an integer
+    /// Reads a float32 TIFF (metres; a `depth_scale_m` with it is an error) or an integer
     /// image: uint16 PNG or uint16/uint32 TIFF, which need `depth_scale_m` (metres per unit:
     /// 0.001 for RealSense D400 millimetres; the camera reports its own as `depth_scale`).
     pub fn load(path: &Path, depth_scale_m: Option<f64>) -> Result<Self, PoseError> {
-        let origin = path.display().to_string();
-        if let Some(s) = depth_scale_m {
-            check_scale(s, &origin)?;
+        let file = DepthFile::read(path)?;
+        if let (false, Some(s)) = (file.integer, depth_scale_m) {
+            // A float image is already in metres: scaling it too turned 1.45 m into 1.45 mm.
+            return Err(PoseError::DepthImage {
+                origin: path.display().to_string(),
+                message: format!(
+                    "a depth scale ({s}) applies to integer depth only; this image holds floats, read as \
+                     metres: leave the scale out"
+                ),
+            });
         }
-        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-        let (w, h, values) = match ext.as_str() {
-            "tif" | "tiff" => read_tiff(path, &origin)?,
-            "png" => read_png(path, &origin)?,
-            _ => {
-                return Err(PoseError::DepthImage {
-                    origin,
-                    message: "unknown file type: expected .tif/.tiff (float32 or uint16) or .png (uint16)"
-                        .into(),
-                })
-            }
-        };
-        let (values, s) = match (values, depth_scale_m) {
-            (Values::Float(v), s) => (v, s.unwrap_or(1.0)),
-            (Values::Integer(v), Some(s)) => (v, s),
-            (Values::Integer(_), None) => {
-                return Err(PoseError::DepthImage {
-                    origin,
-                    message: "an integer depth image needs a depth scale in metres per unit (e.g. 0.001 for \
-                              RealSense millimetres)"
-                        .into(),
-                })
-            }
-        };
-        let depth_m =
-            if s == 1.0 { values } else { values.into_iter().map(|d| (f64::from(d) * s) as f32).collect() };
-        check_len(depth_m.len(), w as usize, h as usize, &origin)?;
-        Ok(DepthImage { width_px: w, height_px: h, depth_m })
+        file.into_metres(depth_scale_m)
     }
 
     pub fn width_px(&self) -> u32 {
@@ -129,6 +109,64 @@ pub fn depth_at(
 enum Values {
     Float(Vec<f32>),
     Integer(Vec<f32>),
+}
+
+/// A depth file's values as stored: the one reader of depth images for every command (float32/
+/// float64 TIFF, uint16/uint32 TIFF, uint16 PNG), so that all accept the same files.
+#[derive(Debug, Clone)]
+pub struct DepthFile {
+    pub origin: String,
+    pub width_px: u32,
+    pub height_px: u32,
+    /// Row-major; metres when `integer` is false, sensor units when true.
+    pub values: Vec<f32>,
+    pub integer: bool,
+}
+
+impl DepthFile {
+    /// Reads `path` by its extension (`.tif`/`.tiff`, `.png`); the error names the file.
+    pub fn read(path: &Path) -> Result<Self, PoseError> {
+        let origin = path.display().to_string();
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+        let (w, h, values) = match ext.as_str() {
+            "tif" | "tiff" => read_tiff(path, &origin)?,
+            "png" => read_png(path, &origin)?,
+            _ => {
+                return Err(PoseError::DepthImage {
+                    origin,
+                    message: "unknown file type: expected .tif/.tiff (float32 or uint16) or .png (uint16)"
+                        .into(),
+                })
+            }
+        };
+        let (values, integer) = match values {
+            Values::Float(v) => (v, false),
+            Values::Integer(v) => (v, true),
+        };
+        check_len(values.len(), w as usize, h as usize, &origin)?;
+        Ok(Self { origin, width_px: w, height_px: h, values, integer })
+    }
+
+    /// The image in metres: float values as they are, integer values times `integer_scale_m`
+    /// (metres per unit), which an integer image must have.
+    pub fn into_metres(self, integer_scale_m: Option<f64>) -> Result<DepthImage, PoseError> {
+        let depth_m = match (self.integer, integer_scale_m) {
+            (false, _) => self.values,
+            (true, Some(s)) => {
+                check_scale(s, &self.origin)?;
+                self.values.into_iter().map(|d| (f64::from(d) * s) as f32).collect()
+            }
+            (true, None) => {
+                return Err(PoseError::DepthImage {
+                    origin: self.origin,
+                    message: "an integer depth image needs a depth scale in metres per unit (e.g. 0.001 for \
+                              RealSense millimetres)"
+                        .into(),
+                })
+            }
+        };
+        DepthImage::from_metres(self.width_px, self.height_px, depth_m)
+    }
 }
 
 fn read_tiff(path: &Path, origin: &str) -> Result<(u32, u32, Values), PoseError> {

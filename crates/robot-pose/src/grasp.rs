@@ -43,11 +43,20 @@ pub struct PoseConfig {
     /// Side of the square depth window around the centre (median of its valid pixels).
     pub depth_window_px: usize,
     pub depth_kind: DepthKind,
+    /// The camera's working range `[min, max]` in metres (as measured, z or range): a grasp depth
+    /// outside it is refused. `None`: any positive depth.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth_range_m: Option<[f64; 2]>,
 }
 
 impl Default for PoseConfig {
     fn default() -> Self {
-        PoseConfig { pre_grasp_distance_m: 0.10, depth_window_px: 5, depth_kind: DepthKind::ZDepth }
+        PoseConfig {
+            pre_grasp_distance_m: 0.10,
+            depth_window_px: 5,
+            depth_kind: DepthKind::ZDepth,
+            depth_range_m: None,
+        }
     }
 }
 
@@ -98,7 +107,7 @@ pub fn grasp_pose(
     let depth = grasp.depth_m.ok_or_else(|| {
         PoseError::InvalidGrasp("no depth_m: give it with the grasp or pass a depth image".into())
     })?;
-    check_grasp(grasp, depth)?;
+    check_grasp(grasp, depth, camera, cfg)?;
     let z_m = match cfg.depth_kind {
         DepthKind::ZDepth => depth,
         DepthKind::Range => depth * camera.ray_through_pixel(grasp.u, grasp.v).z,
@@ -215,9 +224,28 @@ pub fn try_poses_for_grasps(
         .collect())
 }
 
-fn check_grasp(g: &ImageGrasp, depth: f64) -> Result<(), PoseError> {
+fn check_grasp(g: &ImageGrasp, depth: f64, camera: &CameraIntrinsics, cfg: &PoseConfig) -> Result<(), PoseError> {
     if ![g.u, g.v, g.theta, g.width_px].iter().all(|v| v.is_finite()) {
         return Err(PoseError::InvalidGrasp(format!("non-finite value in {g:?}")));
+    }
+    // Pixel centres are 0..width-1; a centre beyond the outer pixel edges is not in the image
+    // (u = 1e9 deprojected to a point a million metres away).
+    let (w, h) = (f64::from(camera.width_px), f64::from(camera.height_px));
+    if !(g.u >= -0.5 && g.u < w - 0.5 && g.v >= -0.5 && g.v < h - 0.5) {
+        return Err(PoseError::OutsideImage { u: g.u, v: g.v, width_px: camera.width_px, height_px: camera.height_px });
+    }
+    if !(cfg.pre_grasp_distance_m.is_finite() && cfg.pre_grasp_distance_m >= 0.0) {
+        return Err(PoseError::InvalidGrasp(format!(
+            "the pre-grasp distance must be a non-negative number of metres, found {}",
+            cfg.pre_grasp_distance_m
+        )));
+    }
+    if let Some([lo, hi]) = cfg.depth_range_m {
+        if !(depth >= lo && depth <= hi) {
+            return Err(PoseError::InvalidGrasp(format!(
+                "depth {depth} m is outside the camera's range [{lo}, {hi}] m"
+            )));
+        }
     }
     if g.width_px <= 0.0 {
         return Err(PoseError::InvalidGrasp(format!("width_px must be positive, found {}", g.width_px)));

@@ -11,7 +11,7 @@ mod grasp;
 mod intrinsics;
 mod transform;
 
-pub use depth::{depth_at, DepthImage};
+pub use depth::{depth_at, DepthFile, DepthImage};
 pub use error::PoseError;
 pub use grasp::{
     grasp_pose, poses_for_grasps, try_poses_for_grasps, DepthKind, GripperPose, ImageGrasp, PoseConfig,

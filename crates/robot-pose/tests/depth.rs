@@ -94,8 +94,9 @@ fn float_tiff_is_metres() {
     let img = DepthImage::load(&path, None).unwrap();
     assert_eq!((img.width_px(), img.height_px()), (3, 2));
     assert!((img.depth_at(1.0, 1.0, 3).unwrap() - 0.575).abs() < 1e-6);
-    let scaled = DepthImage::load(&path, Some(2.0)).unwrap();
-    assert!((scaled.depth_m()[0] - 1.0).abs() < 1e-6);
+    // Issue 14, case 10: a scale with float (metre) depth is an error, not a silent 1000x.
+    let e = DepthImage::load(&path, Some(0.001)).unwrap_err().to_string();
+    assert!(e.contains("integer depth only") && e.contains("depth.tiff"), "{e}");
     assert!(DepthImage::load(&dir.join("depth.exr"), None).is_err());
     let missing = DepthImage::load(&dir.join("missing.tiff"), None).unwrap_err();
     assert!(missing.to_string().contains("missing.tiff"));

@@ -117,3 +117,37 @@ fn image_grasp_json_keys() {
     let from_rect = ImageGrasp::from_rect(&rect);
     assert_eq!((from_rect.u, from_rect.v, from_rect.theta, from_rect.width_px), (5.0, 6.0, rect.theta, 40.0));
 }
+
+/// Issue 14, case 8: `u = 1e9` gave a robot x of 1,333,333 m; a depth outside the camera's
+/// range (when set) is refused too, each error naming the grasp's index.
+#[test]
+fn grasps_outside_the_image_or_the_depth_range_are_errors_naming_the_grasp() {
+    let (cam, t, _) = setup();
+    let mut cfg = PoseConfig::default();
+    let ok = ImageGrasp { u: 20.0, v: 20.0, theta: 0.0, width_px: 10.0, depth_m: Some(0.7) };
+    for (u, v) in [(1e9, 20.0), (20.0, -3.0), (64.0, 20.0), (20.0, 47.6)] {
+        let grasps = [ok, ImageGrasp { u, v, ..ok }];
+        let e = poses_for_grasps(&grasps, None, &cam, &t, &cfg).unwrap_err();
+        assert!(e.to_string().starts_with("grasp 1: "), "{e}");
+        let PoseError::Grasp { source, .. } = &e else { panic!("{e:?}") };
+        assert!(matches!(**source, PoseError::OutsideImage { .. }), "{e:?}");
+    }
+    // The last pixel centre is inside.
+    assert!(grasp_pose(&ImageGrasp { u: 63.0, v: 47.0, ..ok }, &cam, &t, &cfg).is_ok());
+    cfg.depth_range_m = Some([0.2, 0.65]);
+    let e = poses_for_grasps(&[ok], None, &cam, &t, &cfg).unwrap_err().to_string();
+    assert!(e.starts_with("grasp 0: ") && e.contains("outside the camera's range"), "{e}");
+    assert!(grasp_pose(&ImageGrasp { depth_m: Some(0.6), ..ok }, &cam, &t, &cfg).is_ok());
+}
+
+/// Issue 14, case 9: `--pre-grasp-distance-m nan` gave a pre-grasp of [null, null, null].
+#[test]
+fn a_non_finite_or_negative_pre_grasp_distance_is_an_error() {
+    let (cam, t, _) = setup();
+    let g = ImageGrasp { u: 20.0, v: 20.0, theta: 0.0, width_px: 10.0, depth_m: Some(0.7) };
+    for d in [f64::NAN, f64::INFINITY, -0.1] {
+        let cfg = PoseConfig { pre_grasp_distance_m: d, ..PoseConfig::default() };
+        let e = grasp_pose(&g, &cam, &t, &cfg).unwrap_err().to_string();
+        assert!(e.contains("pre-grasp distance"), "{e}");
+    }
+}

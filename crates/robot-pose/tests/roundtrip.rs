@@ -96,7 +96,7 @@ proptest! {
     }
 
     #[test]
-    fn range_depth_lands_at_that_distance(u in 0.0f64..640.0, v in 0.0f64..480.0, range in 0.2f64..2.0) {
+    fn range_depth_lands_at_that_distance(u in -0.5f64..639.5, v in -0.5f64..479.5, range in 0.2f64..2.0) {
         let cam = common::rational_camera();
         let cfg = PoseConfig { depth_kind: DepthKind::Range, ..PoseConfig::default() };
         let p = grasp_pose(&ImageGrasp { u, v, theta: 0.3, width_px: 20.0, depth_m: Some(range) }, &cam, &Isometry3::identity(), &cfg).unwrap();

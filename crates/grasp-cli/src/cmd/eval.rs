@@ -20,7 +20,7 @@ pub struct Args {
     /// default every image.
     #[arg(long)]
     pub split: Option<SplitKind>,
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = super::at_least_one)]
     pub top_n: usize,
     /// Decoder peak threshold (blurred quality must exceed it; default the checkpoint's, 0.2 as
     /// GR-ConvNet's evaluation). `best-guess`: the best peak of every image, however weak.
@@ -31,7 +31,7 @@ pub struct Args {
     #[arg(long, default_value = "cpu")]
     pub device: DeviceKind,
     /// Images per forward pass for the timing (1 = the latency per image).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = super::at_least_one)]
     pub batch: usize,
     #[arg(long)]
     pub threads: Option<usize>,
@@ -54,8 +54,9 @@ impl std::str::FromStr for PeakThreshold {
             return Ok(Self(grasp_train::BEST_GUESS_THRESHOLD));
         }
         match s.parse::<f32>() {
-            Ok(q) if q.is_finite() => Ok(Self(q)),
-            _ => Err(format!("expected a number or best-guess, got {s:?}")),
+            // Qualities lie in [0, 1]: a threshold below 0 keeps every pixel, one at 1 none.
+            Ok(q) if (0.0..1.0).contains(&q) => Ok(Self(q)),
+            _ => Err(format!("expected a quality in [0, 1) or best-guess, got {s:?}")),
         }
     }
 }

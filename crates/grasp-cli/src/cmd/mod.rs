@@ -17,3 +17,11 @@ pub mod scene_stats;
 pub mod show_sample;
 pub mod synth;
 pub mod train;
+
+/// A count flag that must be at least 1 (`--top-n 0`, `--batch 0` were taken silently as 1).
+pub(crate) fn at_least_one(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if n >= 1 => Ok(n),
+        _ => Err(format!("expected a whole number of at least 1, got {s:?}")),
+    }
+}

@@ -43,6 +43,9 @@ pub struct Args {
     /// Distance of the pre-grasp pose back along the approach axis.
     #[arg(long, default_value_t = 0.10)]
     pub pre_grasp_distance_m: f64,
+    /// The camera's working range in metres, MIN,MAX: a grasp depth outside it is an error.
+    #[arg(long, value_name = "MIN,MAX", value_delimiter = ',', num_args = 2)]
+    pub depth_range_m: Option<Vec<f64>>,
     /// Print a JSON array (same order as the input) instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -76,6 +79,7 @@ pub fn run(args: Args) -> Result<()> {
             DepthKindArg::Z => DepthKind::ZDepth,
             DepthKindArg::Range => DepthKind::Range,
         },
+        depth_range_m: args.depth_range_m.as_deref().map(|r| [r[0], r[1]]),
     };
     let poses = poses_for_grasps(&grasps, depth.as_ref(), &camera, &robot_from_camera, &cfg)
         .with_context(|| format!("{}", args.input.display()))?;

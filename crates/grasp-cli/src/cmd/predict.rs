@@ -16,7 +16,7 @@ pub struct Args {
     /// Depth aligned to the RGB image: float32 TIFF in metres (uint16 taken as millimetres).
     #[arg(long, value_name = "TIFF")]
     pub depth: PathBuf,
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = super::at_least_one)]
     pub top_n: usize,
     #[arg(long, default_value = "fp32")]
     pub precision: Precision,

@@ -42,6 +42,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     if let Some(mode) = args.crop {
         let cfg = CropConfig { mode, ..CropConfig::for_format(args.data.format, args.crop_size) };
+        cfg.validate()?;
         let c = test_crop(&s, &cfg);
         let e = args.crop_size as f64 - 0.5;
         let corners = [(-0.5, -0.5), (e, -0.5), (e, e), (-0.5, e)]

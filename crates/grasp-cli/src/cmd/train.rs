@@ -348,7 +348,9 @@ pub fn run(args: Args) -> Result<()> {
         println!("{}", serde_json::to_string_pretty(&outcome)?);
         return Ok(());
     }
-    let weights = outcome.best_checkpoint.with_extension("safetensors");
+    // The sidecar names the weights file of the current generation.
+    let weights = grasp_train::Checkpoint::open(&outcome.best_checkpoint)
+        .map_or_else(|_| outcome.best_checkpoint.clone(), |c| c.weights);
     println!(
         "trained {} epochs in {:.0} s into {}",
         outcome.epochs_completed,

@@ -191,7 +191,11 @@ pub fn deform_conv2d(
         .reshape([-1, cg]);
     let first_row =
         (Tensor::arange(n * groups, (Kind::Int64, device)) * (h * w)).view([n, groups, 1, 1, 1, 1]);
-    let rows = ((ys.clamp(0.0, (h - 1) as f64) * w as f64 + xs.clamp(0.0, (w - 1) as f64))
+    // A NaN offset (a diverged network) would cast to index i64::MIN and abort the gather: it
+    // reads row 0 instead, with its NaN weight, so the output (and the loss) is NaN and training
+    // stops with its non-finite-loss error.
+    let clamp_index = |v: &Tensor, hi: i64| v.nan_to_num(0.0, None, None).clamp(0.0, (hi - 1) as f64);
+    let rows = ((clamp_index(&ys, h) * w as f64 + clamp_index(&xs, w))
         .to_kind(Kind::Int64)
         + first_row)
         .reshape([-1]);
@@ -220,4 +224,25 @@ pub fn deform_conv2d(
     let out = out.view([n, ho, wo, cout]).permute([0, 3, 1, 2]);
     let out = if is_channels_last(input) { out } else { out.contiguous() };
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Issue 14, case 4: NaN and infinite offsets gave "Index 0 of input takes value
+    /// -9223372036854775808" from inside libtorch.
+    #[test]
+    fn non_finite_offsets_give_a_nan_output_not_a_panic() {
+        let input = Tensor::rand([1, 2, 5, 5], (Kind::Float, tch::Device::Cpu));
+        let weight = Tensor::ones([3, 2, 3, 3], (Kind::Float, tch::Device::Cpu));
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e30] {
+            let offset = Tensor::zeros([1, 18, 5, 5], (Kind::Float, tch::Device::Cpu));
+            let _ = offset.narrow(1, 3, 1).fill_(bad);
+            let out = deform_conv2d(&input, &offset, &weight, None, None, &ConvGeometry::square(1, 1, 1)).unwrap();
+            assert_eq!(out.size(), [1, 3, 5, 5]);
+            let finite = out.isfinite().all().int64_value(&[]) == 1;
+            assert_eq!(finite, bad == 1e30, "offset {bad}");
+        }
+    }
 }
