@@ -174,7 +174,9 @@ fn read_tiff(path: &Path, origin: &str) -> Result<(u32, u32, Values), PoseError>
     let bad =
         |e: tiff::TiffError| PoseError::DepthImage { origin: origin.to_string(), message: e.to_string() };
     let file = std::fs::File::open(path).map_err(|e| PoseError::io(path, e))?;
-    let mut dec = Decoder::new(BufReader::new(file)).map_err(bad)?.with_limits(Limits::unlimited());
+    // The default limits (256 MiB of pixels) are far above any depth camera and stop a corrupt or
+    // hostile header from asking for more memory than the machine has (an abort, not an error).
+    let mut dec = Decoder::new(BufReader::new(file)).map_err(bad)?.with_limits(Limits::default());
     let (w, h) = dec.dimensions().map_err(bad)?;
     let values = match dec.read_image().map_err(bad)? {
         DecodingResult::F32(v) => Values::Float(v),
