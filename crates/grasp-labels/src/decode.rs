@@ -52,7 +52,7 @@ pub fn try_decode(
         for (c, v) in vector.iter_mut().enumerate() {
             *v = angle[[c, peak.row, peak.col]];
         }
-        let length = width[[peak.row, peak.col]] as f64 * cfg.width_max_px;
+        let length = length_px(width[[peak.row, peak.col]], cfg);
         for (theta, score) in angles_from_classes(&vector, cfg) {
             grasps.push(make_grasp(&peak, theta, length, peak.value as f64 * score, cfg));
         }
@@ -92,7 +92,7 @@ pub fn try_decode_cos_sin(
         .map(|p| {
             let (c, s) = (cos2[[p.row, p.col]] as f64, sin2[[p.row, p.col]] as f64);
             let theta = s.atan2(c) / 2.0;
-            let length = width[[p.row, p.col]] as f64 * cfg.width_max_px;
+            let length = length_px(width[[p.row, p.col]], cfg);
             make_grasp(p, theta, length, p.value as f64, cfg)
         })
         .take(cfg.top_n)
@@ -138,6 +138,13 @@ fn peaks(quality: ArrayView2<f32>, cfg: &DecodeConfig) -> Vec<Peak> {
         gaussian_blur_into(quality, cfg.blur_sigma_px, &mut s.rows, &mut s.blurred);
         find_peaks_in(&s.blurred, h, w, &pc, &mut s.claimed)
     })
+}
+
+/// The opening length of a width-map value: the value clamped to [0, 1] (an untrained head
+/// gives negative widths: "length -8.2 px"), times `width_max_px`, at least one pixel.
+fn length_px(width: f32, cfg: &DecodeConfig) -> f64 {
+    let w = if width.is_finite() { f64::from(width).clamp(0.0, 1.0) } else { 0.0 };
+    (w * cfg.width_max_px).max(1.0_f64.min(cfg.width_max_px))
 }
 
 fn make_grasp(peak: &Peak, theta: f64, length: f64, quality: f64, cfg: &DecodeConfig) -> Grasp {
@@ -186,6 +193,15 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
     use std::f64::consts::PI;
+
+    /// Issue 14, case 11: negative (or too large, or NaN) widths gave negative lengths and jaws.
+    #[test]
+    fn lengths_are_positive_and_at_most_width_max() {
+        let cfg = DecodeConfig::new(224);
+        for (w, want) in [(-0.3f32, 1.0), (f32::NAN, 1.0), (0.5, 0.5 * cfg.width_max_px), (7.0, cfg.width_max_px)] {
+            assert_relative_eq!(length_px(w, &cfg), want);
+        }
+    }
 
     #[test]
     fn parabola_refines_between_bins_and_wraps() {
