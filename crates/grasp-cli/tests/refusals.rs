@@ -1,0 +1,61 @@
+//! Flags that cannot be meant are refused before any work (issue 14, cases 6 and 13): counts of
+//! 0, a peak threshold outside [0, 1), crop sizes beyond any camera, image names that are not PNG.
+use std::path::PathBuf;
+use std::process::Command;
+
+fn cornell() -> PathBuf {
+    let dir = std::env::var("GRASP_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared")))
+        .join("datasets/cornell");
+    assert!(dir.is_dir(), "Cornell samples {} are missing: set GRASP_SHARED", dir.display());
+    dir
+}
+
+/// Runs `grasp ARGS`, expects a failure, returns stderr.
+fn refused(args: &[&str]) -> String {
+    let o = Command::new(env!("CARGO_BIN_EXE_grasp")).args(args).output().expect("run grasp");
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(!o.status.success(), "grasp {args:?} was accepted: {err}");
+    assert!(!err.contains("panicked"), "grasp {args:?} panicked: {err}");
+    err
+}
+
+#[test]
+fn counts_of_zero_and_thresholds_outside_the_unit_interval_are_refused() {
+    let base = ["eval", "--checkpoint", "nowhere.json", "--dataset", "synthetic"];
+    for (flag, value, want) in [
+        ("--top-n", "0", "at least 1"),
+        ("--batch", "0", "at least 1"),
+        ("--peak-threshold", "-1", "[0, 1)"),
+        ("--peak-threshold", "1.5", "[0, 1)"),
+    ] {
+        let mut args = base.to_vec();
+        args.extend([flag, value]);
+        let err = refused(&args);
+        assert!(err.contains(flag) && err.contains(want), "{flag} {value}: {err}");
+    }
+    let err = refused(&["predict", "--checkpoint", "x.json", "--rgb", "r.png", "--depth", "d.tiff", "--top-n", "0"]);
+    assert!(err.contains("--top-n") && err.contains("at least 1"), "{err}");
+}
+
+#[test]
+fn huge_crops_and_non_png_image_names_are_refused() {
+    let path = cornell();
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("refusals");
+    std::fs::create_dir_all(&out).unwrap();
+    let show = |extra: &[&str]| {
+        let mut a = vec!["show-sample", "--format", "cornell", "--path", path.to_str().unwrap(), "--sample", "0"];
+        a.extend(extra);
+        a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+    };
+    let png = out.join("ok.png");
+    let a = show(&["--out", png.to_str().unwrap(), "--crop", "image-centre", "--crop-size", "100000"]);
+    let err = refused(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(err.contains("crop size 100000 px is out of range"), "{err}");
+    let jpg = out.join("x.jpg");
+    let a = show(&["--out", jpg.to_str().unwrap()]);
+    let err = refused(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(err.contains("x.jpg") && err.contains("name the file .png"), "{err}");
+    assert!(!jpg.exists(), "PNG bytes were written into {}", jpg.display());
+}
