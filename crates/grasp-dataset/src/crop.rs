@@ -49,9 +49,9 @@ impl Default for CropConfig {
     }
 }
 
-/// Largest crop side accepted (pixels): 16 times the paper's 224, far above any real use; a typo
+/// Largest crop side accepted (pixels): twice a whole Jacquard image, far above any real use; a typo
 /// such as `--crop-size 100000` would otherwise ask for tens of gigabytes.
-pub const MAX_CROP_SIZE_PX: usize = 4096;
+pub const MAX_CROP_SIZE_PX: usize = 2048;
 
 impl CropConfig {
     /// Refuses sizes that cannot be meant: a side of 0 or above [`MAX_CROP_SIZE_PX`], a window

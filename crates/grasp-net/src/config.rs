@@ -107,21 +107,23 @@ impl NetConfig {
     }
 
     pub fn validate(&self) -> Result<(), NetError> {
-        if self.input_channels < 1 {
+        // Upper bounds far above any real net: an edited sidecar asking for 8008 base channels
+        // would otherwise allocate tens of gigabytes and abort instead of failing.
+        if !(1..=16).contains(&self.input_channels) {
             return Err(NetError::Config(format!(
-                "input_channels must be >= 1, got {}",
+                "input_channels must be 1 to 16, got {}",
                 self.input_channels
             )));
         }
         // GFAB's bottleneck is C / 4 and LFEB's growth C / 2 at full size.
-        if self.base_channels < 4 || self.base_channels % 4 != 0 {
+        if !(4..=512).contains(&self.base_channels) || self.base_channels % 4 != 0 {
             return Err(NetError::Config(format!(
-                "base_channels must be a positive multiple of 4, got {}",
+                "base_channels must be a multiple of 4 from 4 to 512, got {}",
                 self.base_channels
             )));
         }
-        if self.model == ModelKind::Paper && self.angle_bins < 1 {
-            return Err(NetError::Config(format!("angle_bins must be >= 1, got {}", self.angle_bins)));
+        if self.model == ModelKind::Paper && !(1..=360).contains(&self.angle_bins) {
+            return Err(NetError::Config(format!("angle_bins must be 1 to 360, got {}", self.angle_bins)));
         }
         if self.modulated && !self.deformable {
             return Err(NetError::Config("modulated needs deformable".into()));
