@@ -35,7 +35,17 @@ fn counts_of_zero_and_thresholds_outside_the_unit_interval_are_refused() {
         let err = refused(&args);
         assert!(err.contains(flag) && err.contains(want), "{flag} {value}: {err}");
     }
-    let err = refused(&["predict", "--checkpoint", "x.json", "--rgb", "r.png", "--depth", "d.tiff", "--top-n", "0"]);
+    let err = refused(&[
+        "predict",
+        "--checkpoint",
+        "x.json",
+        "--rgb",
+        "r.png",
+        "--depth",
+        "d.tiff",
+        "--top-n",
+        "0",
+    ]);
     assert!(err.contains("--top-n") && err.contains("at least 1"), "{err}");
 }
 
@@ -45,7 +55,8 @@ fn huge_crops_and_non_png_image_names_are_refused() {
     let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("refusals");
     std::fs::create_dir_all(&out).unwrap();
     let show = |extra: &[&str]| {
-        let mut a = vec!["show-sample", "--format", "cornell", "--path", path.to_str().unwrap(), "--sample", "0"];
+        let mut a =
+            vec!["show-sample", "--format", "cornell", "--path", path.to_str().unwrap(), "--sample", "0"];
         a.extend(extra);
         a.iter().map(|s| s.to_string()).collect::<Vec<_>>()
     };

@@ -198,7 +198,9 @@ mod tests {
     #[test]
     fn lengths_are_positive_and_at_most_width_max() {
         let cfg = DecodeConfig::new(224);
-        for (w, want) in [(-0.3f32, 1.0), (f32::NAN, 1.0), (0.5, 0.5 * cfg.width_max_px), (7.0, cfg.width_max_px)] {
+        for (w, want) in
+            [(-0.3f32, 1.0), (f32::NAN, 1.0), (0.5, 0.5 * cfg.width_max_px), (7.0, cfg.width_max_px)]
+        {
             assert_relative_eq!(length_px(w, &cfg), want);
         }
     }

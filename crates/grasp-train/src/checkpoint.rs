@@ -6,9 +6,9 @@
 //! that names them, then the deletion of the old files; a reader (or `--resume`) always sees a
 //! complete checkpoint, the old or the new. The hashes catch files changed or truncated later.
 use crate::adam::Adam;
+use crate::ckfiles;
 use crate::config::TrainConfig;
 use crate::error::{Result, TrainError};
-use crate::ckfiles;
 use crate::fsutil::{fault_point, file_hash, read_json, write_json, write_via_temp};
 use crate::schedule::Plateau;
 use grasp_dataset::CropConfig;
@@ -159,7 +159,9 @@ impl Checkpoint {
             ));
         }
         // Checked before any tensor is touched: an edited sidecar must not reach libtorch.
-        crate::predictor::check_settings(&meta.net, &meta.crop, meta.config.input, &meta.decode).map_err(|e| TrainError::checkpoint(&sidecar, format!("the sidecar's settings do not fit together: {e}")))?;
+        crate::predictor::check_settings(&meta.net, &meta.crop, meta.config.input, &meta.decode).map_err(
+            |e| TrainError::checkpoint(&sidecar, format!("the sidecar's settings do not fit together: {e}")),
+        )?;
         let dir = sidecar.parent().unwrap_or(Path::new(".")).to_path_buf();
         let check = |file: &str, hash: &str, what: &str| -> Result<PathBuf> {
             let p = dir.join(file);

@@ -108,7 +108,8 @@ pub fn remove_stale(dir: &Path) -> Result<Vec<PathBuf>> {
             removed.push(p);
         }
     }
-    let mut checkpoints: Vec<&str> = names.iter().filter_map(|f| parse_generation_file(f).map(|x| x.0)).collect();
+    let mut checkpoints: Vec<&str> =
+        names.iter().filter_map(|f| parse_generation_file(f).map(|x| x.0)).collect();
     checkpoints.dedup();
     for name in checkpoints {
         removed.extend(remove_unnamed(dir, name)?);
@@ -125,7 +126,9 @@ mod tests {
         assert_eq!(generation_file("last", 3, true), "last.g000003.optim.safetensors");
         assert_eq!(parse_generation_file("last.g000003.optim.safetensors"), Some(("last", 3)));
         assert_eq!(parse_generation_file("best.g1234567.safetensors"), Some(("best", 1_234_567)));
-        for f in ["best.safetensors", "x.gabc.safetensors", ".g1.safetensors", "best.g.safetensors", "a.g1.json"] {
+        for f in
+            ["best.safetensors", "x.gabc.safetensors", ".g1.safetensors", "best.g.safetensors", "a.g1.json"]
+        {
             assert_eq!(parse_generation_file(f), None, "{f}");
         }
         assert_eq!(checkpoint_name("best.safetensors"), Some("best"));

@@ -1,7 +1,7 @@
 //! Atomic file writes (a temporary file in the same folder, then a rename) and file hashes.
 use crate::error::{Result, TrainError};
-use std::io::Write;
 use std::cell::RefCell;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 thread_local! {

@@ -58,8 +58,6 @@ mod train;
 
 pub use bench::{bench_train, BenchTrainConfig, BenchTrainReport};
 pub use checkpoint::{Checkpoint, CheckpointMeta};
-#[doc(hidden)]
-pub use fsutil::set_fault_hook;
 pub use config::{
     AdamConfig, DataConfig, DatasetKind, DeviceKind, Fold, LrSchedule, Preset, Selection, SplitKind,
     SynthSpec, TrainConfig,
@@ -70,6 +68,8 @@ pub use eval::{
     evaluate, evaluate_checkpoint, EvalOptions, EvalOutcome, EvalReport, EvalRequest, BEST_GUESS_THRESHOLD,
 };
 pub use export::{export, ExportInfo};
+#[doc(hidden)]
+pub use fsutil::set_fault_hook;
 pub use layout::RunLayout;
 pub use log::EpochRecord;
 pub use predict::{predict_files, Calibration, PredictOutput, PredictRequest};

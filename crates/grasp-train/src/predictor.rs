@@ -122,7 +122,12 @@ impl Predictor {
 /// The settings a network is used with must agree with it before the first forward pass; a
 /// hand-edited sidecar (another input mode, crop size 0, 9 angle bins for an 18-bin net) would
 /// otherwise fail inside libtorch or decode nonsense.
-pub fn check_settings(net: &NetConfig, crop: &CropConfig, input: InputMode, decode: &DecodeConfig) -> Result<()> {
+pub fn check_settings(
+    net: &NetConfig,
+    crop: &CropConfig,
+    input: InputMode,
+    decode: &DecodeConfig,
+) -> Result<()> {
     let bad = |m: String| Err(crate::error::TrainError::Config(m));
     net.validate()?;
     crop.validate()?;

@@ -10,7 +10,9 @@
 mod common;
 
 use grasp_net::Precision;
-use grasp_train::{set_fault_hook, train, train_with, BatchProgress, Checkpoint, TrainObserver, TrainOptions};
+use grasp_train::{
+    set_fault_hook, train, train_with, BatchProgress, Checkpoint, TrainObserver, TrainOptions,
+};
 use rand::{Rng, SeedableRng};
 use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
@@ -72,7 +74,8 @@ fn run_child(cfg: &grasp_train::TrainConfig, kill_at: usize, delay_ms: u64) -> O
     let mut points = 0;
     for line in lines {
         let line = line.unwrap();
-        let Some(point) = line.strip_prefix("POINT ") else { continue };
+        // libtest may print "test child ... " on the same line before the first point.
+        let Some(point) = line.split_once("POINT ").map(|(_, p)| p) else { continue };
         points += 1;
         if points == kill_at {
             if delay_ms > 0 {
@@ -136,12 +139,13 @@ fn a_second_live_process_on_the_same_folder_is_refused() {
     let mut child = spawn_child(&cfg);
     let mut out = BufReader::new(child.stdout.take().unwrap());
     let mut line = String::new();
-    while !line.starts_with("POINT ") {
+    while !line.contains("POINT ") {
         line.clear();
         assert!(out.read_line(&mut line).unwrap() > 0, "the child ended early");
     }
     // The child holds the folder (it waits at its first fault point).
-    let e = train_with(&cfg, &TrainOptions { resume: true }, &mut grasp_train::Silent).unwrap_err().to_string();
+    let e =
+        train_with(&cfg, &TrainOptions { resume: true }, &mut grasp_train::Silent).unwrap_err().to_string();
     assert!(e.contains("another `grasp train` is running"), "{e}");
     child.kill().unwrap();
     child.wait().unwrap();

@@ -224,7 +224,12 @@ pub fn try_poses_for_grasps(
         .collect())
 }
 
-fn check_grasp(g: &ImageGrasp, depth: f64, camera: &CameraIntrinsics, cfg: &PoseConfig) -> Result<(), PoseError> {
+fn check_grasp(
+    g: &ImageGrasp,
+    depth: f64,
+    camera: &CameraIntrinsics,
+    cfg: &PoseConfig,
+) -> Result<(), PoseError> {
     if ![g.u, g.v, g.theta, g.width_px].iter().all(|v| v.is_finite()) {
         return Err(PoseError::InvalidGrasp(format!("non-finite value in {g:?}")));
     }
@@ -232,7 +237,12 @@ fn check_grasp(g: &ImageGrasp, depth: f64, camera: &CameraIntrinsics, cfg: &Pose
     // (u = 1e9 deprojected to a point a million metres away).
     let (w, h) = (f64::from(camera.width_px), f64::from(camera.height_px));
     if !(g.u >= -0.5 && g.u < w - 0.5 && g.v >= -0.5 && g.v < h - 0.5) {
-        return Err(PoseError::OutsideImage { u: g.u, v: g.v, width_px: camera.width_px, height_px: camera.height_px });
+        return Err(PoseError::OutsideImage {
+            u: g.u,
+            v: g.v,
+            width_px: camera.width_px,
+            height_px: camera.height_px,
+        });
     }
     if !(cfg.pre_grasp_distance_m.is_finite() && cfg.pre_grasp_distance_m >= 0.0) {
         return Err(PoseError::InvalidGrasp(format!(

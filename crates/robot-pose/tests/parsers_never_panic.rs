@@ -5,7 +5,8 @@ mod common;
 
 use proptest::prelude::*;
 use robot_pose::{
-    poses_for_grasps, robot_from_camera_from_str, CameraIntrinsics, DepthFile, ImageGrasp, Isometry3, PoseConfig,
+    poses_for_grasps, robot_from_camera_from_str, CameraIntrinsics, DepthFile, ImageGrasp, Isometry3,
+    PoseConfig,
 };
 
 const CAMERA_INFO: &str = "image_width: 64\nimage_height: 48\ndistortion_model: plumb_bob\n\
@@ -80,7 +81,8 @@ fn depth_files_never_panic() {
         failure_persistence: None,
         ..ProptestConfig::default()
     });
-    let case = (0usize..2, prop::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 0..8), any::<bool>());
+    let case =
+        (0usize..2, prop::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 0..8), any::<bool>());
     runner
         .run(&case, |(seed, edits, as_png)| {
             let mut b = seeds[seed].clone();

@@ -195,9 +195,7 @@ pub fn deform_conv2d(
     // reads row 0 instead, with its NaN weight, so the output (and the loss) is NaN and training
     // stops with its non-finite-loss error.
     let clamp_index = |v: &Tensor, hi: i64| v.nan_to_num(0.0, None, None).clamp(0.0, (hi - 1) as f64);
-    let rows = ((clamp_index(&ys, h) * w as f64 + clamp_index(&xs, w))
-        .to_kind(Kind::Int64)
-        + first_row)
+    let rows = ((clamp_index(&ys, h) * w as f64 + clamp_index(&xs, w)).to_kind(Kind::Int64) + first_row)
         .reshape([-1]);
     let bags = n * groups * l * k;
     let bag_starts = Tensor::arange(bags, (Kind::Int64, device)) * 4;
@@ -239,7 +237,8 @@ mod tests {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e30] {
             let offset = Tensor::zeros([1, 18, 5, 5], (Kind::Float, tch::Device::Cpu));
             let _ = offset.narrow(1, 3, 1).fill_(bad);
-            let out = deform_conv2d(&input, &offset, &weight, None, None, &ConvGeometry::square(1, 1, 1)).unwrap();
+            let out =
+                deform_conv2d(&input, &offset, &weight, None, None, &ConvGeometry::square(1, 1, 1)).unwrap();
             assert_eq!(out.size(), [1, 3, 5, 5]);
             let finite = out.isfinite().all().int64_value(&[]) == 1;
             assert_eq!(finite, bad == 1e30, "offset {bad}");
