@@ -104,8 +104,13 @@ fn a_run_stopped_at_any_step_of_a_save_resumes_to_the_uninterrupted_weights() {
         assert_eq!(log.iter().map(|r| r.epoch).collect::<Vec<_>>(), [1, 2], "after {step}");
         std::fs::remove_dir_all(&run).unwrap();
     }
-    // The stops covered both checkpoints' saves, each step of the switch included.
-    for want in ["save last: tensors written", "save last: switched", "save best: switched", "temp written"] {
+    // The stops covered each step of the switch, and `best`'s save when epoch 2 was the best.
+    let mut wanted = vec!["save last: tensors written", "save last: switched", "save last: old files", "temp written"];
+    let full_log = grasp_train::log::read(&full.join("log.jsonl")).unwrap();
+    if full_log[1].best {
+        wanted.push("save best: switched");
+    }
+    for want in wanted {
         assert!(steps.iter().any(|s| s.contains(want)), "no stop at {want:?} in {steps:#?}");
     }
 }
