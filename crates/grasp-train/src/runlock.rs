@@ -4,13 +4,12 @@
 //! makes a second `grasp train` on the same `--out` fail.
 use crate::error::{Result, TrainError};
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Holds the lock until dropped.
 #[derive(Debug)]
 pub struct RunLock {
     _file: std::fs::File,
-    pub path: PathBuf,
 }
 
 impl RunLock {
@@ -29,14 +28,16 @@ impl RunLock {
         match fs4::FileExt::try_lock(&file) {
             Ok(()) => {}
             Err(fs4::TryLockError::WouldBlock) => {
-                let holder = std::fs::read_to_string(&path).unwrap_or_default();
-                return Err(TrainError::RunBusy { path, holder: holder.trim().to_string() });
+                let text = std::fs::read_to_string(&path).unwrap_or_default();
+                let holder =
+                    if text.trim().is_empty() { "pid unknown".to_string() } else { text.trim().to_string() };
+                return Err(TrainError::RunBusy { path, holder });
             }
             Err(fs4::TryLockError::Error(e)) => return Err(TrainError::io(&path, e)),
         }
         // Who holds it, for the message of a refused second run (informative only).
         let _ = file.set_len(0).and_then(|()| writeln!(file, "pid {}", std::process::id()));
-        Ok(Self { _file: file, path })
+        Ok(Self { _file: file })
     }
 }
 

@@ -105,7 +105,8 @@ fn a_run_stopped_at_any_step_of_a_save_resumes_to_the_uninterrupted_weights() {
         std::fs::remove_dir_all(&run).unwrap();
     }
     // The stops covered each step of the switch, and `best`'s save when epoch 2 was the best.
-    let mut wanted = vec!["save last: tensors written", "save last: switched", "save last: old files", "temp written"];
+    let mut wanted =
+        vec!["save last: tensors written", "save last: switched", "save last: old files", "temp written"];
     let full_log = grasp_train::log::read(&full.join("log.jsonl")).unwrap();
     if full_log[1].best {
         wanted.push("save best: switched");
