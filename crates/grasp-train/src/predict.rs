@@ -7,7 +7,7 @@ use grasp_core::{GraspRect, Point};
 use grasp_dataset::{io, Sample};
 use grasp_net::Precision;
 use ndarray::Array3;
-use robot_pose::{CameraIntrinsics, DepthImage, DepthKind, GripperPose, ImageGrasp, PoseConfig};
+use robot_pose::{CameraIntrinsics, DepthKind, GripperPose, ImageGrasp, PoseConfig};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
