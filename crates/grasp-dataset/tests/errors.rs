@@ -93,3 +93,55 @@ fn jacquard_malformed_grasps() {
     assert!(s.mask.is_none());
     assert_eq!(stats(DatasetFormat::Jacquard, tmp.path()).unwrap().dropped_nan_grasps, 1);
 }
+
+/// Issue 14, case 3: images 1 to 3 rows (or columns) high went through the table estimate's
+/// half-resolution pass with a single row and panicked in every command.
+#[test]
+fn images_of_two_rows_or_columns_crop_without_a_panic() {
+    for (rows, cols) in [(2, 40), (40, 2), (2, 2), (3, 3), (1, 9), (2, 640)] {
+        let tmp = TempDir::new(&format!("errors-thin-{rows}x{cols}"));
+        let dir = tmp.path().join("01");
+        cornell_sample(&dir, "pcd0100", rows, cols);
+        let ds = open(DatasetFormat::Cornell, tmp.path()).unwrap();
+        let sample = ds.get(0).unwrap();
+        let mask = sample.object_mask();
+        assert_eq!(mask.dim(), (rows, cols));
+        let h = grasp_dataset::height_above_table(&Array2::from_elem((rows, cols), 0.7f32));
+        assert!(h.iter().all(|v| v.is_finite()), "{rows}x{cols}");
+        let crop = grasp_dataset::test_crop(&sample, &grasp_dataset::CropConfig::default());
+        assert!(crop.depth.iter().all(|v| v.is_finite()), "{rows}x{cols}");
+    }
+}
+
+/// Issue 14, case 12: `predict --depth` refused a 16-bit PNG that `pose` accepts. The data sets,
+/// predict and pose read depth with one reader (`robot_pose::DepthFile`): the same files work.
+#[test]
+fn depth_is_read_from_float_tiff_and_16_bit_png_alike() {
+    let tmp = TempDir::new("errors-depth-formats");
+    let png = tmp.path().join("d.png");
+    let raw: Vec<u16> = vec![700, 0, 1450, 800, 900, 1000];
+    image::ImageBuffer::<image::Luma<u16>, _>::from_raw(3, 2, raw).unwrap().save(&png).unwrap();
+    let d = grasp_dataset::io::read_depth_tiff(&png).unwrap();
+    assert_eq!(d.dim(), (2, 3));
+    assert!((d[(0, 2)] - 1.45).abs() < 1e-6, "{d:?}");
+    let tiff = tmp.path().join("d.tiff");
+    write_depth_tiff(&tiff, &Array2::from_elem((2, 3), 1.4465f32)).unwrap();
+    assert_eq!(grasp_dataset::io::read_depth_tiff(&tiff).unwrap()[(1, 1)], 1.4465);
+    let e = grasp_dataset::io::read_depth_tiff(&tmp.path().join("d.jpg")).unwrap_err().to_string();
+    assert!(e.contains("d.jpg") && e.contains("unknown file type"), "{e}");
+}
+
+/// Issue 14, case 14: an image without depth or without a grasp is flagged, not used silently.
+#[test]
+fn images_without_depth_or_grasps_are_flagged() {
+    use grasp_dataset::{depth_warning, labels_warning};
+    for bad in [f32::NAN, -1.0, 0.0] {
+        let w = depth_warning(&Array2::from_elem((3, 4), bad)).expect("no depth must be flagged");
+        assert!(w.contains("no depth"), "{w}");
+    }
+    let mut one_valid = Array2::from_elem((3, 4), -1.0f32);
+    one_valid[(1, 1)] = 0.8;
+    assert_eq!(depth_warning(&one_valid), None);
+    assert!(labels_warning(0).unwrap().contains("no grasp"));
+    assert_eq!(labels_warning(2), None);
+}

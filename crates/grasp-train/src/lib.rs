@@ -35,6 +35,7 @@
 pub mod adam;
 pub mod bench;
 pub mod checkpoint;
+pub mod ckfiles;
 mod config;
 pub mod cv;
 pub mod data;
@@ -43,6 +44,7 @@ mod error;
 pub mod eval;
 pub mod export;
 mod fsutil;
+mod guard;
 pub mod layout;
 pub mod log;
 pub mod plots;
@@ -50,6 +52,7 @@ pub mod predict;
 pub mod predictor;
 pub mod report;
 mod run_eval;
+mod runlock;
 pub mod schedule;
 mod train;
 
@@ -65,6 +68,8 @@ pub use eval::{
     evaluate, evaluate_checkpoint, EvalOptions, EvalOutcome, EvalReport, EvalRequest, BEST_GUESS_THRESHOLD,
 };
 pub use export::{export, ExportInfo};
+#[doc(hidden)]
+pub use fsutil::set_fault_hook;
 pub use layout::RunLayout;
 pub use log::EpochRecord;
 pub use predict::{predict_files, Calibration, PredictOutput, PredictRequest};
