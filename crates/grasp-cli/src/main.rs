@@ -41,7 +41,7 @@ enum Command {
     /// Turn image grasps into gripper poses in the robot's frame.
     Pose(cmd::pose::Args),
     /// Train a model.
-    Train(cmd::train::Args),
+    Train(Box<cmd::train::Args>),
     /// Evaluate a checkpoint with the rectangle metric and its sweeps.
     Eval(cmd::eval::Args),
     /// Detect grasps in an RGB-D image.
@@ -68,7 +68,7 @@ fn main() -> anyhow::Result<()> {
         Command::ModelInfo(a) => cmd::model_info::run(a),
         Command::BenchInfer(a) => cmd::bench_infer::run(a),
         Command::Pose(a) => cmd::pose::run(a),
-        Command::Train(a) => cmd::train::run(a),
+        Command::Train(a) => cmd::train::run(*a),
         Command::Eval(a) => cmd::eval::run(a),
         Command::Predict(a) => cmd::predict::run(a),
         Command::Export(a) => cmd::export::run(a),

@@ -182,7 +182,8 @@ fn mask_axis(mask: &ndarray::Array2<bool>) -> Option<f64> {
 #[test]
 fn rectangle_angles_turn_with_the_image_content() {
     // Rotation only: the object's axis and every kept rectangle must turn by the same angle.
-    let aug = AugmentConfig { rotation: Rotation::Any { max_rad: std::f64::consts::PI }, ..AugmentConfig::none() };
+    let aug =
+        AugmentConfig { rotation: Rotation::Any { max_rad: std::f64::consts::PI }, ..AugmentConfig::none() };
     let cfg = SynthConfig { min_objects: 1, max_objects: 1, ..SynthConfig::default() };
     let mut checked = 0;
     for i in 0..12 {
@@ -199,8 +200,12 @@ fn rectangle_angles_turn_with_the_image_content() {
                 let orig = c.transform.rect_to_original(r);
                 let orig_crop = plain.transform.rect_to_crop(&orig);
                 let d = angle_diff_mod_pi(r.theta - orig_crop.theta, turn);
-                assert!(d < 4f64.to_radians(), "scene {i} seed {seed}: rect turned by {:.1} deg, object by {:.1} deg",
-                    (r.theta - orig_crop.theta).to_degrees(), turn.to_degrees());
+                assert!(
+                    d < 4f64.to_radians(),
+                    "scene {i} seed {seed}: rect turned by {:.1} deg, object by {:.1} deg",
+                    (r.theta - orig_crop.theta).to_degrees(),
+                    turn.to_degrees()
+                );
                 checked += 1;
             }
         }

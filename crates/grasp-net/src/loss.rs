@@ -142,7 +142,8 @@ fn soft_cross_entropy(logits: &Tensor, target: &Tensor) -> Tensor {
     let total = target.sum_dim_intlist([1i64].as_slice(), true, Kind::Float);
     let labelled = total.gt(0.0).to_kind(Kind::Float);
     let p = &target / total.clamp_min(1e-12);
-    let per_pixel = -(p * logits.log_softmax(1, Kind::Float)).sum_dim_intlist([1i64].as_slice(), true, Kind::Float);
+    let per_pixel =
+        -(p * logits.log_softmax(1, Kind::Float)).sum_dim_intlist([1i64].as_slice(), true, Kind::Float);
     (per_pixel * &labelled).sum(Kind::Float) / labelled.sum(Kind::Float).clamp_min(1.0)
 }
 

@@ -4,15 +4,18 @@ use std::cell::RefCell;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// A test's callback at each fault point (see [`set_fault_hook`]).
+pub type FaultHook = Box<dyn Fn(&str)>;
+
 thread_local! {
-    static FAULT_HOOK: RefCell<Option<Box<dyn Fn(&str)>>> = const { RefCell::new(None) };
+    static FAULT_HOOK: RefCell<Option<FaultHook>> = const { RefCell::new(None) };
 }
 
 /// Test support: calls `hook` with the name of each step of a checkpoint save (and each atomic
 /// write) made on this thread, so that a test can stop the process there (panic, or wait to be
 /// killed) and check what the files on disk then allow. `None` removes it.
 #[doc(hidden)]
-pub fn set_fault_hook(hook: Option<Box<dyn Fn(&str)>>) {
+pub fn set_fault_hook(hook: Option<FaultHook>) {
     FAULT_HOOK.with(|h| *h.borrow_mut() = hook);
 }
 

@@ -259,7 +259,7 @@ mod tests {
             (InputMode::Rgbd, 100_000, 18, "out of range"),
             (InputMode::Rgbd, 32, 9, "angle bins"),
         ] {
-            let e = predictor(input, size, bins).err().expect(want).to_string();
+            let e = predictor(input, size, bins).expect_err(want).to_string();
             assert!(e.contains(want), "{e}");
         }
     }
