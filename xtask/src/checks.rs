@@ -3,7 +3,8 @@ use crate::run::workspace_root;
 use std::process::Command;
 
 /// Crates that must build and test without libtorch.
-const TCH_FREE: [&str; 5] = ["grasp-core", "grasp-dataset", "grasp-labels", "grasp-metrics", "robot-pose"];
+const TCH_FREE: [&str; 6] =
+    ["grasp-core", "grasp-dataset", "grasp-labels", "grasp-metrics", "robot-pose", "grasp-py"];
 
 fn crate_dirs() -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(workspace_root().join("crates"))

@@ -8,13 +8,16 @@ use std::process::ExitCode;
 mod checks;
 mod forward;
 mod libtorch;
+mod python;
 mod run;
 mod test;
 
 const USAGE: &str = "\
 usage: cargo xtask <command> [args...]
 
-  test            fmt check, clippy -D warnings, all tests (the CI command)
+  test            fmt check, clippy -D warnings, all tests, the Python tests (the CI command)
+  test-python     only the Python step of `test`: debug wheel, pytest in the xtask venv
+  wheel           build the grasp-py Python wheel (release) into target/wheels
   doctor          build grasp and check libtorch: path, version, CUDA, threads
   libtorch        provision libtorch (PyTorch 2.11.0 from PyPI) and print its path
   train           train; with no arguments, the quick preset on fresh synthetic data
@@ -37,6 +40,8 @@ fn main() -> ExitCode {
             Ok(())
         }
         "test" => test::run(&rest),
+        "test-python" => libtorch::ensure().and_then(|lt| python::test(&lt)),
+        "wheel" => python::wheel(),
         "libtorch" => libtorch::ensure().map(|lt| println!("{}", lt.dir.display())),
         "train" if rest.is_empty() => forward::run("train", &["--preset".into(), "quick".into()]),
         other => forward::run(other, &rest),

@@ -1,5 +1,6 @@
-//! `cargo xtask test`: the CI command. Formatting, clippy with warnings as errors, every test.
-use crate::{libtorch, run};
+//! `cargo xtask test`: the CI command. Formatting, clippy with warnings as errors, every test,
+//! then the Python bindings' pytest suite.
+use crate::{libtorch, python, run};
 
 pub fn run(extra: &[String]) -> run::Result<()> {
     let lt = libtorch::ensure()?;
@@ -13,5 +14,7 @@ pub fn run(extra: &[String]) -> run::Result<()> {
 
     let mut test = run::cargo(&lt);
     test.args(["test", "--workspace"]).args(extra);
-    run::status(test, "cargo test --workspace")
+    run::status(test, "cargo test --workspace")?;
+
+    python::test(&lt)
 }

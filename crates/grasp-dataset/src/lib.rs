@@ -5,6 +5,28 @@
 //! Reading is exact and strict: label files are parsed from raw bytes (CRLF, trailing spaces,
 //! `NaN` rectangles dropped and counted), every error names the file (and the line), and no input
 //! makes the loaders panic.
+//!
+//! ```
+//! use grasp_dataset::{io, CornellDataset, Dataset};
+//! use ndarray::{Array2, Array3};
+//!
+//! // A one-image Cornell folder: RGB, depth (metres) and positive rectangles (4 corners each).
+//! let root = std::env::temp_dir().join(format!("grasp-dataset-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(root.join("01"))?;
+//! io::write_rgb_png(&root.join("01/pcd0100r.png"), &Array3::from_elem((48, 64, 3), 128))?;
+//! io::write_depth_tiff(&root.join("01/pcd0100d.tiff"), &Array2::from_elem((48, 64), 0.7))?;
+//! io::write_text(&root.join("01/pcd0100cpos.txt"), "10 20\r\n30 20\r\n30 30\r\n10 30\r\n")?;
+//! io::write_text(&root.join("01/pcd0100cneg.txt"), "")?;
+//!
+//! let ds = CornellDataset::open(&root, &Default::default())?;
+//! let sample = ds.get(0)?;
+//! assert_eq!((ds.len(), sample.id.as_str()), (1, "pcd0100"));
+//! assert_eq!(sample.rgb.dim(), (48, 64, 3));
+//! let r = sample.positives[0]; // centre (20, 25), opening 20 px along x, jaw 10 px
+//! assert_eq!((r.x, r.y, r.length, r.jaw), (20.0, 25.0, 20.0, 10.0));
+//! std::fs::remove_dir_all(&root)?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 mod affine;
 mod augment;

@@ -22,6 +22,27 @@
 //!   that rectangle's length. Summary means use the top-1 prediction of images with ground truth.
 //! - The raster comparison follows GR-ConvNet and `skimage.draw.polygon` pixel for pixel; see
 //!   [`raster`].
+//!
+//! ```
+//! use grasp_core::{Grasp, GraspRect};
+//! use grasp_metrics::{angle_diff, matches, rect_iou, Evaluator, SweepConfig};
+//!
+//! let gt = GraspRect::new(0.0, 0.0, 0.0, 4.0, 2.0);
+//! let pred = GraspRect::new(2.0, 0.0, 0.1, 4.0, 2.0);
+//! // Shifted by half its length and turned by 0.1 rad: a bit under a third of the union is shared.
+//! assert!(rect_iou(&pred, &gt) > 0.25);
+//! assert!(angle_diff(&pred, &gt) < 30f64.to_radians());
+//! assert!(matches(&pred, &gt, 0.25, 30f64.to_radians()));
+//!
+//! // A data set: images, best-first predictions, ground truth; every sweep in one pass.
+//! let mut ev = Evaluator::new(SweepConfig::default());
+//! ev.add_image("hit", &[Grasp { rect: pred, quality: 0.9 }], &[gt], None);
+//! ev.add_image("miss", &[Grasp { rect: gt.translated(10.0, 0.0), quality: 0.8 }], &[gt], None);
+//! let s = ev.summary();
+//! assert_eq!((s.images, s.successes), (2, 1));
+//! assert_eq!(s.jaccard_sweep["0.25"], 0.5);
+//! assert!(!ev.records()[1].success);
+//! ```
 
 pub mod bench;
 mod error;
