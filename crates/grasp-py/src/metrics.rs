@@ -9,6 +9,7 @@ use ndarray::{Array1, Array2};
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn};
 use pyo3::prelude::*;
 use pyo3::types::{PyList, PyTuple};
+use rayon::prelude::*;
 
 /// Exact IoU (Jaccard index) of two rectangles: the area ratio of the quadrilaterals as given,
 /// corners in any order. `a`, `b`: `(4, 2)` corners `[x, y]` or `(5,)` `[x, y, theta, length, jaw]`.
@@ -32,7 +33,7 @@ fn pair_counts(na: usize, nb: usize) -> PyResult<()> {
 }
 
 /// IoU of each pair `(a[i], b[i])`: `a`, `b` are `(N, 4, 2)` or `(N, 5)`; returns `(N,)` float64.
-/// The GIL is released while it runs.
+/// The GIL is released while it runs, and the pairs are spread over the cores.
 #[pyfunction]
 pub fn iou_batch<'py>(
     py: Python<'py>,
@@ -42,8 +43,9 @@ pub fn iou_batch<'py>(
     let qa = convert::quads(&a.as_array(), "a")?;
     let qb = convert::quads(&b.as_array(), "b")?;
     pair_counts(qa.len(), qb.len())?;
-    let out: Array1<f64> = py.detach(|| qa.iter().zip(&qb).map(|(p, q)| polygon_iou(p, q)).collect());
-    Ok(out.into_pyarray(py))
+    // Pairs are independent: split over the cores (rayon keeps the order).
+    let out: Vec<f64> = py.detach(|| qa.par_iter().zip(&qb).map(|(p, q)| polygon_iou(p, q)).collect());
+    Ok(Array1::from_vec(out).into_pyarray(py))
 }
 
 /// IoU of every rectangle of `a` (`N`) with every one of `b` (`M`): an `(N, M)` float64 array.
@@ -55,7 +57,9 @@ pub fn iou_matrix<'py>(
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let qa = convert::quads(&a.as_array(), "a")?;
     let qb = convert::quads(&b.as_array(), "b")?;
-    let out = py.detach(|| Array2::from_shape_fn((qa.len(), qb.len()), |(i, j)| polygon_iou(&qa[i], &qb[j])));
+    let rows: Vec<f64> =
+        py.detach(|| qa.par_iter().flat_map_iter(|p| qb.iter().map(move |q| polygon_iou(p, q))).collect());
+    let out = Array2::from_shape_vec((qa.len(), qb.len()), rows).map_err(|e| value(e.to_string()))?;
     Ok(out.into_pyarray(py))
 }
 
