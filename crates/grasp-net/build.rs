@@ -17,6 +17,8 @@ fn main() {
         return;
     };
     println!("cargo:rustc-link-arg=-Wl,-rpath,{lib_dir}");
+    // `grasp import-grconvnet` runs the Python torch beside this libtorch (pip installs both).
+    println!("cargo:rustc-env=GRASP_LIBTORCH_LIB={lib_dir}");
     if Path::new(&lib_dir).join("libtorch_cuda.so").exists() {
         println!("cargo:rustc-link-arg=-Wl,--no-as-needed,-ltorch_cuda,--as-needed");
     }

@@ -48,6 +48,8 @@ enum Command {
     Predict(cmd::predict::Args),
     /// Export a checkpoint as a TorchScript module.
     Export(cmd::export::Args),
+    /// Import an official GR-ConvNet3 file (pickled model or state dict) as a checkpoint.
+    ImportGrconvnet(cmd::import_grconvnet::Args),
     /// Time training steps, with and without the data pipeline.
     BenchTrain(cmd::bench_train::Args),
     /// Train and evaluate the paper net, its ablations and GR-ConvNet; write the report.
@@ -72,6 +74,7 @@ fn main() -> anyhow::Result<()> {
         Command::Eval(a) => cmd::eval::run(a),
         Command::Predict(a) => cmd::predict::run(a),
         Command::Export(a) => cmd::export::run(a),
+        Command::ImportGrconvnet(a) => cmd::import_grconvnet::run(a),
         Command::BenchTrain(a) => cmd::bench_train::run(a),
         Command::Reproduce(a) => cmd::reproduce::run(a),
     }

@@ -43,6 +43,7 @@ mod error;
 pub mod eval;
 pub mod export;
 mod fsutil;
+pub mod grconvnet_import;
 pub mod layout;
 pub mod log;
 pub mod plots;

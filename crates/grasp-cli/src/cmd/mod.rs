@@ -9,6 +9,7 @@ pub mod doctor;
 pub mod encode_labels;
 pub mod eval;
 pub mod export;
+pub mod import_grconvnet;
 pub mod model_info;
 pub mod pose;
 pub mod predict;
