@@ -60,7 +60,8 @@ pub struct ImportOutcome {
 /// was built against (xtask builds against the pip install). `None`: use python3's own torch.
 pub fn torch_python_path() -> Option<PathBuf> {
     let at_run = std::env::var_os("LIBTORCH").map(PathBuf::from);
-    let at_build = option_env!("GRASP_LIBTORCH_LIB").and_then(|l| Path::new(l).parent().map(Path::to_path_buf));
+    let at_build =
+        option_env!("GRASP_LIBTORCH_LIB").and_then(|l| Path::new(l).parent().map(Path::to_path_buf));
     [at_run, at_build]
         .into_iter()
         .flatten()
@@ -136,13 +137,18 @@ fn parse_reader_output(
 fn infer_sizes(path: &Path, tensors: &BTreeMap<String, Tensor>) -> Result<(i64, i64)> {
     let w = tensors.get("conv1.weight").ok_or_else(|| {
         let first = tensors.keys().next().map_or("none".to_string(), |k| format!("the first is {k}"));
-        TrainError::checkpoint(path, format!("key conv1.weight is missing ({first}): not a GR-ConvNet3 model"))
+        TrainError::checkpoint(
+            path,
+            format!("key conv1.weight is missing ({first}): not a GR-ConvNet3 model"),
+        )
     })?;
     match w.size()[..] {
         [c, input, 9, 9] => Ok((c, input)),
         ref s => Err(TrainError::checkpoint(
             path,
-            format!("key conv1.weight has shape {s:?}; GR-ConvNet3's is [channel_size, input_channels, 9, 9]"),
+            format!(
+                "key conv1.weight has shape {s:?}; GR-ConvNet3's is [channel_size, input_channels, 9, 9]"
+            ),
         )),
     }
 }
@@ -154,7 +160,9 @@ fn check_keys(path: &Path, vs: &VarStore, tensors: &BTreeMap<String, Tensor>, wh
     let mut problems: Vec<String> = Vec::new();
     for (name, mine) in &ours {
         match tensors.get(name) {
-            None => problems.push(format!("key {name} is missing (expected shape {:?} for {what})", mine.size())),
+            None => {
+                problems.push(format!("key {name} is missing (expected shape {:?} for {what})", mine.size()))
+            }
             Some(t) if t.size() != mine.size() => problems.push(format!(
                 "key {name} has shape {:?}; {what} expects {:?}",
                 t.size(),
@@ -164,7 +172,10 @@ fn check_keys(path: &Path, vs: &VarStore, tensors: &BTreeMap<String, Tensor>, wh
         }
     }
     problems.extend(
-        tensors.keys().filter(|k| !ours.contains_key(*k)).map(|k| format!("key {k} is not a variable of {what}")),
+        tensors
+            .keys()
+            .filter(|k| !ours.contains_key(*k))
+            .map(|k| format!("key {k} is not a variable of {what}")),
     );
     match problems.split_first() {
         None => Ok(()),
@@ -176,9 +187,17 @@ fn check_keys(path: &Path, vs: &VarStore, tensors: &BTreeMap<String, Tensor>, wh
 }
 
 fn input_for_channels(path: &Path, channels: i64) -> Result<InputMode> {
-    [InputMode::Rgbd, InputMode::Depth, InputMode::Rgb].into_iter().find(|m| m.channels() as i64 == channels).ok_or_else(|| {
-        TrainError::checkpoint(path, format!("conv1.weight takes {channels} input channels: expected 4 (RGB-D), 1 (depth) or 3 (RGB)"))
-    })
+    [InputMode::Rgbd, InputMode::Depth, InputMode::Rgb]
+        .into_iter()
+        .find(|m| m.channels() as i64 == channels)
+        .ok_or_else(|| {
+            TrainError::checkpoint(
+                path,
+                format!(
+                    "conv1.weight takes {channels} input channels: expected 4 (RGB-D), 1 (depth) or 3 (RGB)"
+                ),
+            )
+        })
 }
 
 /// The training configuration an imported model is described by: the paper's schedule at
@@ -209,7 +228,10 @@ pub fn import_grconvnet(req: &ImportRequest) -> Result<ImportOutcome> {
         if want != input {
             return Err(TrainError::checkpoint(
                 path,
-                format!("--input {want} takes {} channels but conv1.weight takes {channels}", want.channels()),
+                format!(
+                    "--input {want} takes {} channels but conv1.weight takes {channels}",
+                    want.channels()
+                ),
             ));
         }
     }
@@ -258,4 +280,3 @@ fn imported_meta(cfg: &TrainConfig) -> CheckpointMeta {
         created_unix_s: 0,
     }
 }
-

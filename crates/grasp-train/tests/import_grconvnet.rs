@@ -15,7 +15,10 @@ fn python(args: &[&std::ffi::OsStr]) {
     let mut cmd = python_command();
     cmd.args(args);
     let out = cmd.output().unwrap_or_else(|e| {
-        panic!("cannot run {:?} ({e}): these tests need Python 3 and the PyTorch of `cargo xtask libtorch`", cmd.get_program())
+        panic!(
+            "cannot run {:?} ({e}): these tests need Python 3 and the PyTorch of `cargo xtask libtorch`",
+            cmd.get_program()
+        )
     });
     assert!(
         out.status.success(),
@@ -42,7 +45,10 @@ fn pickled_model_and_state_dict_import_and_give_pytorchs_outputs() {
     write_official(dir.path(), 16, 4, 32);
     let (io, _) = read_torch_file(&dir.path().join("io.pt"), dir.path()).unwrap();
     let x = &io["x"];
-    for (file, read) in [("model", "pickled model (inference.models.grconvnet3.GenerativeResnet)"), ("state.pth", "state dict")] {
+    for (file, read) in [
+        ("model", "pickled model (inference.models.grconvnet3.GenerativeResnet)"),
+        ("state.pth", "state dict"),
+    ] {
         let out = dir.path().join(format!("ckpt-{file}"));
         let req = ImportRequest { weights: dir.path().join(file), out: out.clone(), input: None };
         let done = import_grconvnet(&req).unwrap();
@@ -55,7 +61,12 @@ fn pickled_model_and_state_dict_import_and_give_pytorchs_outputs() {
         let fast = Predictor::from_checkpoint(&ck, Device::Cpu, Precision::Fp32).unwrap();
         for got in [net.forward_t(x, false), fast.forward(x)] {
             let s = got.full();
-            let pairs = [(&s.quality, "pos"), (s.cos2.as_ref().unwrap(), "cos"), (s.sin2.as_ref().unwrap(), "sin"), (&s.width, "width")];
+            let pairs = [
+                (&s.quality, "pos"),
+                (s.cos2.as_ref().unwrap(), "cos"),
+                (s.sin2.as_ref().unwrap(), "sin"),
+                (&s.width, "width"),
+            ];
             for (ours, key) in pairs {
                 let d = max_diff(ours, &io[key]);
                 assert!(d < 1e-4, "{file}: {key} differs from PyTorch by {d}");
@@ -72,7 +83,8 @@ fn a_depth_only_model_is_recognised_and_a_wrong_input_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     write_official(dir.path(), 8, 1, 16);
     let weights = dir.path().join("state.pth");
-    let req = ImportRequest { weights: weights.clone(), out: dir.path().join("d"), input: Some(InputMode::Depth) };
+    let req =
+        ImportRequest { weights: weights.clone(), out: dir.path().join("d"), input: Some(InputMode::Depth) };
     let done = import_grconvnet(&req).unwrap();
     assert_eq!((done.channel_size, done.input), (8, InputMode::Depth));
     let bad = ImportRequest { out: dir.path().join("rgbd"), input: Some(InputMode::Rgbd), ..req };
@@ -99,10 +111,16 @@ fn a_wrong_key_or_shape_is_named_with_the_file() {
         import_grconvnet(&req).unwrap_err().to_string()
     };
     let e = import(&renamed, "a");
-    assert!(e.contains("renamed.pth") && e.contains("key res3.conv2.weight is missing") && e.contains("1 more"), "{e}");
+    assert!(
+        e.contains("renamed.pth") && e.contains("key res3.conv2.weight is missing") && e.contains("1 more"),
+        "{e}"
+    );
     let e = import(&reshaped, "b");
     assert!(e.contains("reshaped.pth") && e.contains("key pos_output.weight has shape [1, 8, 3, 3]"), "{e}");
-    assert!(!d.join("a/best.json").exists() && !d.join("b/best.json").exists(), "wrote a checkpoint after an error");
+    assert!(
+        !d.join("a/best.json").exists() && !d.join("b/best.json").exists(),
+        "wrote a checkpoint after an error"
+    );
     // Not a PyTorch file at all.
     std::fs::write(d.join("junk.pt"), b"not a pickle").unwrap();
     let e = import(&d.join("junk.pt"), "c");

@@ -50,6 +50,9 @@ pub fn run(a: Args) -> Result<()> {
         done.parameters
     );
     println!("wrote {}", done.checkpoint.display());
-    println!("use it: grasp eval --checkpoint {} ... (widths decode at S/2, not x150: see --help)", a.out.display());
+    println!(
+        "use it: grasp eval --checkpoint {} ... (widths decode at S/2, not x150: see --help)",
+        a.out.display()
+    );
     Ok(())
 }
