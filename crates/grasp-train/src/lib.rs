@@ -44,6 +44,7 @@ mod error;
 pub mod eval;
 pub mod export;
 mod fsutil;
+pub mod grconvnet_import;
 mod guard;
 pub mod layout;
 pub mod log;
