@@ -24,7 +24,7 @@ pub struct Args {
     pub top_n: usize,
     /// Decoder peak threshold (blurred quality must exceed it; default the checkpoint's, 0.2 as
     /// GR-ConvNet's evaluation). `best-guess`: the best peak of every image, however weak.
-    #[arg(long, value_name = "Q|best-guess")]
+    #[arg(long, value_name = "Q|best-guess", allow_hyphen_values = true)]
     pub peak_threshold: Option<PeakThreshold>,
     #[arg(long, default_value = "fp32")]
     pub precision: Precision,

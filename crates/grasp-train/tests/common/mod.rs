@@ -16,5 +16,9 @@ pub fn tiny_config(out: &Path, data: &Path, count: usize, size: usize) -> TrainC
     c.workers = 1;
     c.threads = Some(2);
     c.final_eval = false;
+    // The resume tests change --epochs between the parts of a run; a cosine schedule spans the
+    // whole run, so it would differ. The plateau schedule does not depend on the epoch count.
+    c.lr_schedule = grasp_train::LrSchedule::Plateau;
+    c.select_by = grasp_train::Selection::Loss;
     c
 }
