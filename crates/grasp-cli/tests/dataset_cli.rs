@@ -3,14 +3,9 @@
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
-fn cornell() -> PathBuf {
-    let dir = std::env::var("GRASP_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|_| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared")))
-        .join("datasets/cornell");
-    assert!(dir.is_dir(), "Cornell samples {} are missing: set GRASP_SHARED", dir.display());
-    dir
-}
+mod common;
+
+use common::cornell;
 
 fn grasp(args: &[&str]) -> Output {
     let path = cornell();
