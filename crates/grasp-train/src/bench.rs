@@ -159,8 +159,8 @@ pub fn bench_train(cfg: &BenchTrainConfig) -> Result<BenchTrainReport> {
         pipeline.insert(model.to_string(), samples as f64 / t.elapsed().as_secs_f64());
         let mut with_data = std::collections::BTreeMap::new();
         for &precision in &cfg.precisions {
-            tch::manual_seed(cfg.seed as i64);
-            let mut engine = Engine::new(&tc.net, tch::Device::Cpu, precision, tc.adam, 1e-4, tc.loss)?;
+            let mut engine =
+                Engine::new(&tc.net, cfg.seed, tch::Device::Cpu, precision, tc.adam, 1e-4, tc.loss)?;
             // Network only, on one fixed batch.
             let items = ld.epoch(0).next().transpose()?.unwrap_or_default();
             if items.len() < cfg.batch {

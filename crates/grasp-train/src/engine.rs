@@ -47,16 +47,25 @@ impl std::fmt::Debug for Engine {
 }
 
 impl Engine {
-    /// A freshly initialised network (initialisation from libtorch's generator: seed it first
-    /// with `tch::manual_seed` for a reproducible run).
+    /// A freshly initialised network, the same for the same `seed`.
+    ///
+    /// The initialisation draws from libtorch's one global generator, so seeding and building
+    /// hold a process-wide lock: without it a second run starting in the same process (a test
+    /// beside another, a caller training two models) draws from the generator in between and
+    /// this run's initial weights, hence its result, depend on timing.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         net_cfg: &NetConfig,
+        seed: u64,
         device: Device,
         precision: Precision,
         adam: AdamConfig,
         lr: f64,
         loss: LossConfig,
     ) -> Result<Self> {
+        static INIT: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _init = INIT.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        tch::manual_seed(seed as i64);
         let vs = VarStore::new(device);
         let net = grasp_net::try_build(&vs.root(), net_cfg)?;
         let replica = match precision {

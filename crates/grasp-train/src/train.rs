@@ -221,8 +221,7 @@ pub fn train_with(
         None
     };
 
-    tch::manual_seed(cfg.seed as i64);
-    let mut engine = Engine::new(&cfg.net, device, cfg.precision, cfg.adam, cfg.lr, cfg.loss)?;
+    let mut engine = Engine::new(&cfg.net, cfg.seed, device, cfg.precision, cfg.adam, cfg.lr, cfg.loss)?;
     let mut st = State {
         schedule: Plateau::new(cfg.lr, cfg.lr_factor, cfg.lr_patience, cfg.min_lr),
         best_val_loss: None,

@@ -7,7 +7,6 @@ use grasp_train::{set_fault_hook, train, train_with, Checkpoint, Silent, TrainEr
 use std::cell::Cell;
 use std::path::Path;
 use std::rc::Rc;
-use tch::Tensor;
 
 fn tiny(dir: &Path, name: &str, epochs: usize) -> grasp_train::TrainConfig {
     let mut c = common::tiny_config(&dir.join(name), &dir.join("data"), 8, 32);
@@ -16,11 +15,6 @@ fn tiny(dir: &Path, name: &str, epochs: usize) -> grasp_train::TrainConfig {
     c.precision = Precision::Fp32;
     c.net.base_channels = 8;
     c
-}
-
-fn last_weights(run: &Path) -> Vec<(String, Tensor)> {
-    let ck = Checkpoint::open(&run.join("checkpoints/last.json")).unwrap();
-    Tensor::read_safetensors(&ck.weights).unwrap()
 }
 
 fn copy_dir(from: &Path, to: &Path) {
@@ -75,12 +69,11 @@ fn run_stopped_at(cfg: &grasp_train::TrainConfig, stop_at: usize) -> Option<Stri
 }
 
 #[test]
-#[ignore = "FAILS (issue 14, open): a resumed run ends with weights that differ from the uninterrupted run's, even after a stop before the first step; see the closing note of stop 12"]
 fn a_run_stopped_at_any_step_of_a_save_resumes_to_the_uninterrupted_weights() {
     let dir = tempfile::tempdir().unwrap();
     let full = dir.path().join("full");
     train(&tiny(dir.path(), "full", 2)).unwrap();
-    let expected = last_weights(&full);
+    let expected = common::last_weights(&full);
     let one = dir.path().join("one");
     train(&tiny(dir.path(), "one", 1)).unwrap();
 
@@ -95,11 +88,8 @@ fn a_run_stopped_at_any_step_of_a_save_resumes_to_the_uninterrupted_weights() {
         let out = train_with(&cfg, &TrainOptions { resume: true }, &mut Silent)
             .unwrap_or_else(|e| panic!("resume after {step}: {e}"));
         assert_eq!(out.epochs_completed, 2);
-        let got = last_weights(&run);
-        assert_eq!(got.len(), expected.len());
-        for ((k, a), (_, b)) in expected.iter().zip(&got) {
-            assert!(a.equal(b), "{k} differs after a stop at {step}");
-        }
+        let got = common::last_weights(&run);
+        common::assert_same_weights(&expected, &got, &format!("after a stop at {step}"));
         assert_no_stale_files(&run);
         let log = grasp_train::log::read(&run.join("log.jsonl")).unwrap();
         assert_eq!(log.iter().map(|r| r.epoch).collect::<Vec<_>>(), [1, 2], "after {step}");

@@ -10,14 +10,11 @@
 mod common;
 
 use grasp_net::Precision;
-use grasp_train::{
-    set_fault_hook, train, train_with, BatchProgress, Checkpoint, TrainObserver, TrainOptions,
-};
+use grasp_train::{set_fault_hook, train, train_with, BatchProgress, TrainObserver, TrainOptions};
 use rand::{Rng, SeedableRng};
 use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
-use tch::Tensor;
 
 fn tiny(dir: &Path, name: &str) -> grasp_train::TrainConfig {
     let mut c = common::tiny_config(&dir.join(name), &dir.join("data"), 8, 32);
@@ -94,18 +91,12 @@ fn run_child(cfg: &grasp_train::TrainConfig, kill_at: usize, delay_ms: u64) -> O
     None
 }
 
-fn last_weights(run: &Path) -> Vec<(String, Tensor)> {
-    let ck = Checkpoint::open(&run.join("checkpoints/last.json")).unwrap();
-    Tensor::read_safetensors(&ck.weights).unwrap()
-}
-
 #[test]
-#[ignore = "FAILS (issue 14, open): a resumed run ends with weights that differ from the uninterrupted run's, even after a stop before the first step; see the closing note of stop 12"]
 fn twenty_kills_at_random_moments_still_end_with_the_uninterrupted_weights() {
     let dir = tempfile::tempdir().unwrap();
     let reference = tiny(dir.path(), "reference");
     train(&reference).unwrap();
-    let expected = last_weights(&reference.out);
+    let expected = common::last_weights(&reference.out);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(14);
     let (mut kills, mut round) = (Vec::new(), 0);
     while kills.len() < 20 {
@@ -120,10 +111,8 @@ fn twenty_kills_at_random_moments_still_end_with_the_uninterrupted_weights() {
                 None => break,
             }
         }
-        let got = last_weights(&cfg.out);
-        for ((k, a), (_, b)) in expected.iter().zip(&got) {
-            assert!(a.equal(b), "{k} differs after the kills {kills:#?}");
-        }
+        let got = common::last_weights(&cfg.out);
+        common::assert_same_weights(&expected, &got, &format!("after the kills {kills:#?}"));
         let log = grasp_train::log::read(&cfg.out.join("log.jsonl")).unwrap();
         assert_eq!(log.iter().map(|r| r.epoch).collect::<Vec<_>>(), [1, 2, 3], "{kills:#?}");
     }

@@ -137,3 +137,27 @@ fn an_exploding_loss_stops_with_a_clear_message_and_keeps_the_last_good_checkpoi
     assert_eq!(kept.meta.epoch, 1);
     assert_eq!(grasp_train::log::read(&dir.path().join("boom/log.jsonl")).unwrap().len(), 1);
 }
+
+/// Runs started at the same moment in one process (threads) end as each would alone: the
+/// initialisation's draws from libtorch's global generator are not interleaved between them.
+#[test]
+fn runs_started_together_in_one_process_each_give_the_weights_of_a_run_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    train(&tiny(dir.path(), "alone", 1)).unwrap();
+    let alone = common::last_weights(&dir.path().join("alone"));
+    std::thread::scope(|s| {
+        let runs: Vec<_> = (0..3)
+            .map(|i| {
+                let cfg = tiny(dir.path(), &format!("together{i}"), 1);
+                s.spawn(move || train(&cfg).map(|_| ()).map_err(|e| e.to_string()))
+            })
+            .collect();
+        for r in runs {
+            r.join().unwrap().unwrap();
+        }
+    });
+    for i in 0..3 {
+        let got = common::last_weights(&dir.path().join(format!("together{i}")));
+        common::assert_same_weights(&alone, &got, &format!("in run {i} of three started together"));
+    }
+}

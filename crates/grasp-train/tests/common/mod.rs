@@ -22,3 +22,24 @@ pub fn tiny_config(out: &Path, data: &Path, count: usize, size: usize) -> TrainC
     c.select_by = grasp_train::Selection::Loss;
     c
 }
+
+/// The weights of `run`'s `last` checkpoint by name. Compare runs through this map, never by
+/// zipping `Tensor::read_safetensors`'s list: that list's order changes from one read to the next
+/// (it comes from a hash map), so a zip pairs different tensors.
+pub fn last_weights(run: &Path) -> std::collections::BTreeMap<String, tch::Tensor> {
+    let ck = grasp_train::Checkpoint::open(&run.join("checkpoints/last.json")).unwrap();
+    tch::Tensor::read_safetensors(&ck.weights).unwrap().into_iter().collect()
+}
+
+/// Asserts that two runs' weights are the same tensors bit for bit, naming the first that is not.
+pub fn assert_same_weights(
+    expected: &std::collections::BTreeMap<String, tch::Tensor>,
+    got: &std::collections::BTreeMap<String, tch::Tensor>,
+    context: &str,
+) {
+    let names = |m: &std::collections::BTreeMap<String, tch::Tensor>| m.keys().cloned().collect::<Vec<_>>();
+    assert_eq!(names(expected), names(got), "different tensor names {context}");
+    for (k, a) in expected {
+        assert!(a.equal(&got[k]), "{k} differs {context}");
+    }
+}
