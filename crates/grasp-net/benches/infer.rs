@@ -19,6 +19,20 @@ fn deform(c: &mut Criterion) {
     c.bench_function("conv2d 128x56x56 forward (reference)", |bench| {
         bench.iter(|| tch::no_grad(|| x.conv2d(&w, Some(&b), [1, 1], [1, 1], [1, 1], 1)))
     });
+    // Forward + backward (the training step's share), every input and parameter with a gradient;
+    // `examples/deform_vs_conv.rs` prints the same comparison interleaved, as ratios.
+    let (x, offset, w, b) = (
+        x.set_requires_grad(true),
+        offset.set_requires_grad(true),
+        w.set_requires_grad(true),
+        b.set_requires_grad(true),
+    );
+    c.bench_function("deform_conv2d 128x56x56 forward+backward", |bench| {
+        bench.iter(|| deform_conv2d(&x, &offset, &w, Some(&b), None, &g).unwrap().sum(Kind::Float).backward())
+    });
+    c.bench_function("conv2d 128x56x56 forward+backward (reference)", |bench| {
+        bench.iter(|| x.conv2d(&w, Some(&b), [1, 1], [1, 1], [1, 1], 1).sum(Kind::Float).backward())
+    });
 }
 
 fn nets(c: &mut Criterion) {

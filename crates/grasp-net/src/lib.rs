@@ -55,6 +55,7 @@ mod loss;
 mod model;
 mod net;
 mod paper;
+pub mod peak;
 mod precision;
 
 pub use config::{ModelKind, NetConfig};

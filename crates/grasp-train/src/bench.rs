@@ -2,7 +2,7 @@
 //! size and batch, network only and with the data pipeline (crop, augmentation, labels, batching
 //! in the loader's threads), fp32 and bf16 mixed precision, and the data pipeline alone.
 use crate::config::{DatasetKind, SynthSpec, TrainConfig};
-use crate::data::{ensure_synthetic, input_tensor, loader, target_tensors, ItemMaker};
+use crate::data::{ensure_synthetic, input_tensor, loader, target_tensors, Item, ItemMaker};
 use crate::engine::Engine;
 use crate::error::{Result, TrainError};
 use grasp_dataset::{CachedDataset, DatasetFormat};
@@ -104,13 +104,9 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
-pub fn bench_train(cfg: &BenchTrainConfig) -> Result<BenchTrainReport> {
-    if cfg.iters == 0 || cfg.batch == 0 {
-        return Err(TrainError::Config("bench-train needs iters and batch of at least 1".into()));
-    }
-    if let Some(t) = cfg.threads {
-        tch::set_num_threads(t.max(1) as i32);
-    }
+/// The images the benchmarks train on: `cfg.data`, or a small synthetic set made once in the
+/// system's temporary folder; preloaded so that reading files is not timed.
+pub(crate) fn bench_dataset(cfg: &BenchTrainConfig) -> Result<(PathBuf, Arc<CachedDataset>)> {
     let dir = match &cfg.data {
         Some(p) => p.clone(),
         None => {
@@ -127,17 +123,51 @@ pub fn bench_train(cfg: &BenchTrainConfig) -> Result<BenchTrainReport> {
     };
     let dataset = Arc::new(CachedDataset::new(grasp_dataset::open(DatasetFormat::Cornell, &dir)?));
     dataset.preload()?;
+    Ok((dir, dataset))
+}
+
+/// The paper's training recipe for `model` at the benchmark's size and batch.
+pub(crate) fn model_config(cfg: &BenchTrainConfig, model: ModelKind) -> TrainConfig {
+    let mut tc = TrainConfig::paper(DatasetKind::Cornell);
+    tc.set_model(model);
+    tc.size = cfg.size;
+    tc.batch = cfg.batch;
+    tc.workers = cfg.workers;
+    tc.augment = grasp_dataset::AugmentConfig::strong();
+    tc
+}
+
+/// The first batch of `ld`'s epoch 0 as input and targets (an error when it is short).
+pub(crate) fn first_batch(
+    ld: &grasp_dataset::Loader<Item>,
+    dir: &std::path::Path,
+    batch: usize,
+) -> Result<(tch::Tensor, Vec<grasp_net::ScaleTargets>)> {
+    let items = ld.epoch(0).next().transpose()?.unwrap_or_default();
+    if items.len() < batch {
+        return Err(TrainError::Config(format!(
+            "{}: {} images, fewer than a batch of {batch}",
+            dir.display(),
+            items.len(),
+        )));
+    }
+    Ok((input_tensor(&items, tch::Device::Cpu), target_tensors(&items, tch::Device::Cpu)))
+}
+
+pub fn bench_train(cfg: &BenchTrainConfig) -> Result<BenchTrainReport> {
+    if cfg.iters == 0 || cfg.batch == 0 {
+        return Err(TrainError::Config("bench-train needs iters and batch of at least 1".into()));
+    }
+    if let Some(t) = cfg.threads {
+        tch::set_num_threads(t.max(1) as i32);
+    }
+    let (dir, dataset) = bench_dataset(cfg)?;
     let n = grasp_dataset::Dataset::len(dataset.as_ref());
     let mut entries = Vec::new();
     let mut pipeline = std::collections::BTreeMap::new();
     let mut speedup = std::collections::BTreeMap::new();
     for &model in &cfg.models {
-        let mut tc = TrainConfig::paper(DatasetKind::Cornell);
-        tc.set_model(model);
-        tc.size = cfg.size;
-        tc.batch = cfg.batch;
-        tc.workers = cfg.workers;
-        tc.augment = grasp_dataset::AugmentConfig::strong();
+        let tc = model_config(cfg, model);
         let maker = ItemMaker { cfg: tc.clone(), augment: true, for_eval: false, with_targets: true };
         let ld = loader(&dataset, (0..n).collect(), maker, cfg.batch, cfg.seed);
         // The data pipeline alone: as many batches as the timed steps use.
@@ -162,17 +192,7 @@ pub fn bench_train(cfg: &BenchTrainConfig) -> Result<BenchTrainReport> {
             let mut engine =
                 Engine::new(&tc.net, cfg.seed, tch::Device::Cpu, precision, tc.adam, 1e-4, tc.loss)?;
             // Network only, on one fixed batch.
-            let items = ld.epoch(0).next().transpose()?.unwrap_or_default();
-            if items.len() < cfg.batch {
-                return Err(TrainError::Config(format!(
-                    "{}: {} images, fewer than a batch of {}",
-                    dir.display(),
-                    items.len(),
-                    cfg.batch
-                )));
-            }
-            let x = input_tensor(&items, tch::Device::Cpu);
-            let y = target_tensors(&items, tch::Device::Cpu);
+            let (x, y) = first_batch(&ld, &dir, cfg.batch)?;
             let mut times = Vec::new();
             let mut cpu_start = None;
             for i in 0..want {

@@ -33,7 +33,9 @@
 //! Adam moments and step, schedule restored) continues exactly as an uninterrupted one.
 
 pub mod adam;
+pub mod against_pytorch;
 pub mod bench;
+pub mod bench_against;
 pub mod checkpoint;
 pub mod ckfiles;
 mod config;

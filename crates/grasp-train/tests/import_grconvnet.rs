@@ -1,5 +1,5 @@
 //! GR-ConvNet3 files in the official layout (random weights, written by the official classes
-//! with the provisioned PyTorch: `tests/python/official_grconvnet.py`) import into checkpoints
+//! with the provisioned PyTorch: `python/official_grconvnet.py`) import into checkpoints
 //! that give PyTorch's outputs; wrong keys and shapes are named.
 use grasp_dataset::InputMode;
 use grasp_net::Precision;
@@ -29,7 +29,7 @@ fn python(args: &[&std::ffi::OsStr]) {
 }
 
 fn write_official(dir: &Path, channel_size: i64, inputs: i64, size: i64) {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/official_grconvnet.py");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("python/official_grconvnet.py");
     let [c, i, s] = [channel_size, inputs, size].map(|v| v.to_string());
     python(&[script.as_os_str(), dir.as_os_str(), c.as_ref(), i.as_ref(), s.as_ref()]);
 }

@@ -37,6 +37,16 @@ pub struct Args {
     pub warmup: usize,
     #[arg(long)]
     pub json: bool,
+    /// Also time GR-ConvNet3 in the provisioned PyTorch (eager NCHW and channels-last) beside our
+    /// GR-ConvNet and paper net, alternating pass by pass, and print the ratios (JSON).
+    #[arg(long)]
+    pub against_pytorch: bool,
+    /// --against-pytorch: timed rounds (one pass of every side each).
+    #[arg(long, default_value_t = 20)]
+    pub rounds: usize,
+    /// --against-pytorch: images per pass.
+    #[arg(long, default_value_t = 1)]
+    pub batch: usize,
 }
 
 fn array2(t: &Tensor) -> anyhow::Result<Array2<f32>> {
@@ -78,6 +88,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let precision: Precision = args.precision.parse()?;
     let layout: Layout = args.layout.parse()?;
     let options = InferenceOptions { device, precision, layout, fold_bn: !args.no_fold_bn };
+    if args.against_pytorch {
+        return against_pytorch(&args, options);
+    }
     let mut decode_cfg = DecodeConfig::new(args.size as usize);
     decode_cfg.angle_bins = net.angle_bins as usize;
     let decode_fn =
@@ -104,4 +117,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+fn against_pytorch(args: &Args, options: InferenceOptions) -> anyhow::Result<()> {
+    anyhow::ensure!(options.device == tch::Device::Cpu, "--against-pytorch runs on the CPU only");
+    anyhow::ensure!(args.rounds >= 1 && args.batch >= 1, "--rounds and --batch must be >= 1");
+    let cfg = grasp_train::bench_against::AgainstConfig {
+        size: usize::try_from(args.size)?,
+        batch: args.batch,
+        threads: tch::get_num_threads().max(1) as usize,
+        warmup: args.warmup.min(3),
+        rounds: args.rounds,
+        options,
+        train_precision: Precision::Fp32,
+        data: None,
+    };
+    let report = grasp_train::bench_against::infer_against_pytorch(&cfg)?;
+    super::bench_train::print_against(&report, args.json)
 }

@@ -1,6 +1,7 @@
 //! `grasp bench-train`: training throughput (library: `grasp_train::bench_train`).
 use anyhow::Result;
 use grasp_net::{ModelKind, Precision};
+use grasp_train::bench_against::{AgainstConfig, AgainstReport};
 use grasp_train::{bench_train, BenchTrainConfig};
 use std::path::PathBuf;
 
@@ -33,9 +34,20 @@ pub struct Args {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Time GR-ConvNet3's official training step in the provisioned PyTorch (eager NCHW and
+    /// channels-last) beside ours (GR-ConvNet and paper net, network only, fp32 unless one
+    /// --precision is given), alternating step by step, and print the ratios.
+    #[arg(long)]
+    pub against_pytorch: bool,
+    /// --against-pytorch: timed rounds (one step of every side each).
+    #[arg(long, default_value_t = 8)]
+    pub rounds: usize,
 }
 
 pub fn run(a: Args) -> Result<()> {
+    if a.against_pytorch {
+        return against_pytorch(&a);
+    }
     let mut cfg = BenchTrainConfig {
         size: a.size,
         batch: a.batch,
@@ -87,5 +99,61 @@ pub fn run(a: Args) -> Result<()> {
         "anchor: GR-ConvNet PyTorch fp32, network only: {} samples/s",
         r.anchor_grconvnet_pytorch_fp32_samples_per_s
     );
+    Ok(())
+}
+
+fn against_pytorch(a: &Args) -> Result<()> {
+    anyhow::ensure!(a.rounds >= 1 && a.batch >= 1, "--rounds and --batch must be >= 1");
+    anyhow::ensure!(a.precision.len() <= 1, "--against-pytorch times one precision of ours");
+    if let Some(t) = a.threads {
+        anyhow::ensure!(t >= 1, "--threads must be >= 1");
+        tch::set_num_threads(t as i32);
+    }
+    let cfg = AgainstConfig {
+        size: a.size,
+        batch: a.batch,
+        threads: tch::get_num_threads().max(1) as usize,
+        warmup: a.warmup,
+        rounds: a.rounds,
+        options: grasp_net::InferenceOptions::fastest(tch::Device::Cpu, Precision::Fp32),
+        train_precision: a.precision.first().copied().unwrap_or(Precision::Fp32),
+        data: a.data.clone(),
+    };
+    print_against(&grasp_train::bench_against::train_against_pytorch(&cfg)?, a.json)
+}
+
+/// Prints an interleaved run: JSON, or a table of each side and each ratio against its goal.
+pub fn print_against(r: &AgainstReport, json: bool) -> Result<()> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(r)?);
+        return Ok(());
+    }
+    println!(
+        "{:?} passes at S = {}, batch {}, {} threads, {} rounds interleaved; {}; ours {}, PyTorch {}",
+        r.pass, r.size, r.batch, r.threads, r.rounds, r.cpu, r.ours, r.torch
+    );
+    for (name, s) in &r.ms {
+        let gflops = r.gflops_per_s.get(name).map_or(String::new(), |g| format!(", {g:.1} GFLOP/s"));
+        println!(
+            "  {name:<24} median {:>8.1} ms (p10 {:.1}, p90 {:.1}), {:.2} samples/s{gflops}",
+            s.median, s.p10, s.p90, r.samples_per_s[name]
+        );
+    }
+    if let Some(p) = r.peak_gflops_per_s {
+        println!("  fp32 FMA peak of {} threads: {p:.1} GFLOP/s", r.threads);
+    }
+    for q in &r.ratios {
+        println!(
+            "  {} / {}{}: {:.2} (p10 {:.2}, p90 {:.2}); goal <= {}: {}",
+            q.of,
+            q.over,
+            if q.scale == 1.0 { String::new() } else { " per multiply-add".into() },
+            q.spread.median,
+            q.spread.p10,
+            q.spread.p90,
+            q.goal_at_most,
+            if q.met { "met" } else { "NOT met" }
+        );
+    }
     Ok(())
 }

@@ -1,0 +1,72 @@
+//! Where the paper net's training step goes: forward+backward of GR-ConvNet, the paper net, and
+//! the paper net without each of its parts (deformable conv, GLFF, multi-scale heads), interleaved
+//! pass by pass, with each variant's multiply-adds and its time per multiply-add relative to
+//! GR-ConvNet's. Prints one JSON line per variant.
+//!
+//! `cargo run --release -p grasp-net --example paper_cost -- [SIZE] [BATCH] [ROUNDS]`
+use grasp_net::{build, try_mult_adds, NetConfig};
+use std::time::Instant;
+use tch::{nn, Device, Kind, Tensor};
+
+fn main() {
+    let arg = |i: usize, d: i64| std::env::args().nth(i).and_then(|a| a.parse().ok()).unwrap_or(d);
+    let (size, batch, rounds) = (arg(1, 112), arg(2, 4), arg(3, 5) as usize);
+    tch::set_num_threads(2);
+    let paper = NetConfig::paper(4);
+    let variants = [
+        ("grconvnet", NetConfig::grconvnet(4)),
+        ("paper", paper.clone()),
+        ("paper_no_deform", NetConfig { deformable: false, ..paper.clone() }),
+        ("paper_no_glff", NetConfig { glff: false, ..paper.clone() }),
+        ("paper_one_scale", NetConfig { multi_scale: false, ..paper.clone() }),
+    ];
+    let x = grasp_net::layers::to_channels_last(&Tensor::rand(
+        [batch, 4, size, size],
+        (Kind::Float, Device::Cpu),
+    ));
+    let nets: Vec<_> = variants
+        .iter()
+        .map(|(name, cfg)| {
+            let vs = nn::VarStore::new(Device::Cpu);
+            let net = build(&vs.root(), cfg);
+            (*name, vs, net, try_mult_adds(cfg, size).unwrap())
+        })
+        .collect();
+    let step = |net: &dyn grasp_net::GraspModel| {
+        let out = net.forward_t(&x, true);
+        let mut loss = Tensor::zeros([], (Kind::Float, Device::Cpu));
+        for s in &out.scales {
+            loss += s.quality.mean(Kind::Float) + s.width.mean(Kind::Float);
+            for t in [&s.angle, &s.cos2, &s.sin2].into_iter().flatten() {
+                loss += t.mean(Kind::Float);
+            }
+        }
+        loss.backward();
+    };
+    let mut ms = vec![Vec::new(); nets.len()];
+    for round in 0..=rounds {
+        for (i, (_, vs, net, _)) in nets.iter().enumerate() {
+            let t = Instant::now();
+            step(net.as_ref());
+            if round > 0 {
+                ms[i].push(t.elapsed().as_secs_f64() * 1e3);
+            }
+            for mut t in vs.trainable_variables() {
+                t.zero_grad();
+            }
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let base = median(&mut ms[0].clone()) / nets[0].3 as f64;
+    for (i, (name, _, _, macs)) in nets.iter().enumerate() {
+        let m = median(&mut ms[i]);
+        println!(
+            "{{\"variant\": \"{name}\", \"size\": {size}, \"batch\": {batch}, \"fwd_bwd_ms\": {m:.1}, \"gmacs_per_sample\": {:.3}, \"time_per_mac_vs_grconvnet\": {:.2}}}",
+            *macs as f64 / 1e9,
+            m / *macs as f64 / base
+        );
+    }
+}
