@@ -151,7 +151,7 @@ pub(crate) fn raw_centre(sample: &Sample, mode: CropMode, mask: &Array2<bool>) -
     let image_centre = Point::new((sample.cols() as f64 - 1.0) / 2.0, (sample.rows() as f64 - 1.0) / 2.0);
     match mode {
         CropMode::ImageCentre => image_centre,
-        CropMode::ObjectFromDepth => crate::table::object_centre(mask).unwrap_or(image_centre),
+        CropMode::ObjectFromDepth => crate::mask::object_centre(mask).unwrap_or(image_centre),
         CropMode::LabelCentred => {
             let pts: Vec<Point> = sample.positives.iter().flat_map(|r| r.corners()).collect();
             if pts.is_empty() {

@@ -42,6 +42,7 @@ pub mod io;
 pub mod jacquard;
 pub mod labels;
 mod loader;
+mod mask;
 pub mod pcd;
 mod sample;
 pub mod scene_stats;
@@ -63,9 +64,7 @@ pub use error::DatasetError;
 pub use input::{to_input, write_input, InputMode};
 pub use jacquard::{JacquardDataset, JacquardDepth, JacquardOptions};
 pub use loader::{stack_inputs, training_loader, Loader, LoaderConfig, LoaderIter, TrainItem};
+pub use mask::{mask_iou, object_centre, object_mask_above, object_mask_from_depth, OBJECT_HEIGHT_M};
 pub use sample::Sample;
 pub use stats::{stats, DatasetStats};
-pub use table::{
-    height_above_table, object_centre, object_mask_above, object_mask_from_depth, ASSUMED_FOCAL_FRACTION,
-    OBJECT_HEIGHT_M,
-};
+pub use table::{height_above_table, ASSUMED_FOCAL_FRACTION};

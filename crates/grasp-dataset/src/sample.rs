@@ -1,4 +1,4 @@
-use crate::table::object_mask_from_depth;
+use crate::mask::object_mask_from_depth;
 use grasp_core::GraspRect;
 use ndarray::{Array2, Array3};
 
@@ -43,7 +43,7 @@ impl Sample {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::table::{object_centre, object_mask_from_depth};
+    use crate::mask::{object_centre, object_mask_from_depth};
 
     #[test]
     fn finds_a_box_on_an_oblique_table() {

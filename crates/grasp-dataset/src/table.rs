@@ -2,36 +2,10 @@
 use crate::inpaint;
 use ndarray::Array2;
 
-/// Height above the table surface (as a range difference, metres) from which a pixel counts as
-/// object. Cornell's Kinect depth at about 1.1 m is noisy by a few millimetres; flat objects (a
-/// remote) stand about 1.5 cm.
-pub const OBJECT_HEIGHT_M: f32 = 0.008;
-
 /// Focal length, as a fraction of the image width, assumed when range images are turned into
 /// inverse depth (Kinect-class sensors: about 575 px at 640 px). A wrong value only bends the
 /// table slightly, which the quadric detrending absorbs.
 pub const ASSUMED_FOCAL_FRACTION: f64 = 0.9;
-
-/// Pixels that stand above the table. The table surface is estimated from the depth image itself:
-/// range is turned into inverse depth `1 / z` (in which a plane is linear in pixel coordinates,
-/// whatever its tilt), lightly smoothed, halved in resolution, detrended by a robust
-/// least-squares quadric, and passed through a grey-scale morphological opening (a running
-/// minimum, then a running maximum, over a square of an eighth of the image width). The opening
-/// removes every bump towards the camera narrower than the square (objects a gripper can grasp
-/// are narrower than that) and keeps planes and step edges (the table's border) unchanged, except
-/// within half a window of a step, where a sloped table may read up to a centimetre high
-/// (Cornell's table edge). A pixel is object when it is at least [`OBJECT_HEIGHT_M`] closer than
-/// the table surface along its ray.
-pub fn object_mask_from_depth(depth: &Array2<f32>) -> Array2<bool> {
-    object_mask_above(depth, OBJECT_HEIGHT_M)
-}
-
-/// Like [`object_mask_from_depth`] with another threshold. The threshold grows with the square of
-/// range beyond 1.2 m, as structured-light noise does.
-pub fn object_mask_above(depth: &Array2<f32>, height_m: f32) -> Array2<bool> {
-    let h = height_above_table(depth);
-    ndarray::Zip::from(&h).and(depth).map_collect(|&h, &d| h > height_m * (d / 1.2).powi(2).max(1.0))
-}
 
 /// `table range - range` per pixel (metres, positive towards the camera); 0 where depth is
 /// invalid (holes are inpainted for the estimate).
@@ -300,68 +274,4 @@ fn run_cols(v: &[f32], rows: usize, cols: usize, window: usize, op: fn(f32, f32)
         }
     }
     out
-}
-
-/// Centre of the objects in a mask. Candidates are the connected regions that do not touch the
-/// image border and are not specks (regions on the border are background clutter: Cornell's back
-/// board, the floor) and lie within 0.3 image widths of the image centre (objects are placed in
-/// front of the camera; Cornell's far clutter is not); the one nearest the image centre is taken, together with the candidates
-/// within a fifth of the image width of it (the other objects of a cluttered scene), and their
-/// pixel centroid returned. `None` when there is no candidate (an object too flat for the depth
-/// sensor, such as Cornell's glasses): callers then use the image centre.
-pub fn object_centre(mask: &Array2<bool>) -> Option<grasp_core::Point> {
-    let (rows, cols) = mask.dim();
-    let min_px = ((rows * cols) / 2000).max(20);
-    let mut seen = vec![false; rows * cols];
-    let mut regions: Vec<(f64, f64, usize)> = Vec::new();
-    let mut stack = Vec::new();
-    for start in 0..rows * cols {
-        if !mask[(start / cols, start % cols)] || seen[start] {
-            continue;
-        }
-        seen[start] = true;
-        stack.push(start);
-        let (mut sx, mut sy, mut n, mut border) = (0.0, 0.0, 0usize, false);
-        while let Some(k) = stack.pop() {
-            let (r, c) = (k / cols, k % cols);
-            sx += c as f64;
-            sy += r as f64;
-            n += 1;
-            border |= r == 0 || c == 0 || r + 1 == rows || c + 1 == cols;
-            let neighbours = [
-                (r > 0).then(|| k - cols),
-                (r + 1 < rows).then(|| k + cols),
-                (c > 0).then(|| k - 1),
-                (c + 1 < cols).then(|| k + 1),
-            ];
-            for kk in neighbours.into_iter().flatten() {
-                if mask[(kk / cols, kk % cols)] && !seen[kk] {
-                    seen[kk] = true;
-                    stack.push(kk);
-                }
-            }
-        }
-        let (cx, cy) = ((cols as f64 - 1.0) / 2.0, (rows as f64 - 1.0) / 2.0);
-        let central = (sx / n as f64 - cx).hypot(sy / n as f64 - cy) <= 0.3 * cols as f64;
-        if !border && n >= min_px && central {
-            regions.push((sx, sy, n));
-        }
-    }
-    let centroid = |g: &(f64, f64, usize)| (g.0 / g.2 as f64, g.1 / g.2 as f64);
-    let (cx, cy) = ((cols as f64 - 1.0) / 2.0, (rows as f64 - 1.0) / 2.0);
-    let nearest = regions
-        .iter()
-        .map(centroid)
-        .min_by(|a, b| (a.0 - cx).hypot(a.1 - cy).total_cmp(&(b.0 - cx).hypot(b.1 - cy)))?;
-    let reach = cols as f64 / 5.0;
-    let (mut sx, mut sy, mut n) = (0.0, 0.0, 0usize);
-    for g in regions.iter().filter(|g| {
-        let c = centroid(g);
-        (c.0 - nearest.0).hypot(c.1 - nearest.1) <= reach
-    }) {
-        sx += g.0;
-        sy += g.1;
-        n += g.2;
-    }
-    Some(grasp_core::Point::new(sx / n as f64, sy / n as f64))
 }

@@ -27,8 +27,9 @@ pub struct PredictionRecord {
     pub matched_gt: Option<usize>,
     /// Matches some ground truth at the default thresholds.
     pub success: bool,
-    /// The centre pixel lies on the object; `None` without an object mask. Pixels outside the
-    /// mask count as off the object.
+    /// The object lies under the grasp's centre ([`center_on_object`]); `None` without an
+    /// object mask (or with one that holds no object pixel). Pixels outside the mask count as
+    /// off the object.
     pub center_on_object: Option<bool>,
     /// The ground truth whose centre is nearest to this prediction's centre.
     pub nearest_gt: Option<usize>,
@@ -115,7 +116,9 @@ impl Evaluator {
 
     /// Evaluates one image. `preds` are best first; only the first `top_n` count.
     /// `object_mask` is `rows x cols` (true on the object), e.g. Jacquard's mask or
-    /// [`crate::object_mask_from_depth`].
+    /// `grasp_dataset::object_mask_from_depth`. A mask without any object pixel (an object too
+    /// flat for the depth sensor, such as Cornell's glasses) says nothing about where the object
+    /// is: the image counts as one without a mask.
     pub fn add_image(
         &mut self,
         id: &str,
@@ -180,6 +183,8 @@ pub fn evaluate_image(
     gts: &[GraspRect],
     object_mask: Option<ArrayView2<bool>>,
 ) -> ImageRecord {
+    // An empty mask is no evidence (see `Evaluator::add_image`).
+    let object_mask = object_mask.filter(|m| m.iter().any(|&v| v));
     let grid = Grid::new(cfg);
     let mut jaccard_success = vec![false; grid.jaccard.len()];
     let mut angle_success = vec![false; grid.angle_rad.len()];
@@ -196,7 +201,7 @@ pub fn evaluate_image(
             angle_error_deg: None,
             matched_gt: None,
             success: false,
-            center_on_object: object_mask.as_ref().map(|m| on_mask(m, p)),
+            center_on_object: object_mask.as_ref().map(|m| center_on_object(m, p)),
             nearest_gt: None,
             center_dist_px: None,
             center_dist_rel: None,
@@ -255,13 +260,26 @@ pub fn evaluate_image(
     }
 }
 
-/// The mask pixel nearest to the rectangle's centre (integers are pixel centres).
-fn on_mask(mask: &ArrayView2<bool>, r: &GraspRect) -> bool {
-    let (row, col) = (r.y.round(), r.x.round());
-    if !(row >= 0.0 && col >= 0.0) {
-        return false;
-    }
-    mask.get((row as usize, col as usize)).copied().unwrap_or(false)
+/// The object lies under the grasp's centre: the mask pixel nearest to the centre, or to a point
+/// of the opening axis within a quarter of the opening of it, is on the object (integers are
+/// pixel centres; outside the image is off). The centre pixel alone flags one in ten of
+/// Jacquard's own ground-truth grasps with Jacquard's true masks (a ring, a ladder's rungs or a
+/// handle is grasped across a gap); along the inner half of the opening none are
+/// (`examples/object_masks.rs`, `docs/masks/README.md`).
+pub fn center_on_object(mask: &ArrayView2<bool>, r: &GraspRect) -> bool {
+    let at = |x: f64, y: f64| {
+        let (row, col) = (y.round(), x.round());
+        row >= 0.0 && col >= 0.0 && mask.get((row as usize, col as usize)).copied().unwrap_or(false)
+    };
+    let d = r.opening_dir();
+    let reach_px = if r.length.is_finite() { (r.length / 4.0).clamp(0.0, 1e4) } else { 0.0 };
+    // Steps of at most half a pixel, so that no pixel on the segment is skipped.
+    let steps = (2.0 * reach_px).ceil() as i64;
+    at(r.x, r.y)
+        || (1..=steps).any(|k| {
+            let t = reach_px * k as f64 / steps as f64;
+            at(r.x + t * d.x, r.y + t * d.y) || at(r.x - t * d.x, r.y - t * d.y)
+        })
 }
 
 fn rate(count: usize, of: usize) -> f64 {

@@ -7,7 +7,8 @@
 //!
 //! - [`rect_iou`], [`polygon_iou`], [`angle_diff`], [`matches()`]: the pair metric.
 //! - [`Evaluator`], [`evaluate_image`], [`EvalSummary`], [`SweepConfig`]: data-set evaluation.
-//! - [`object_mask_from_depth`]: "on the object" where no mask exists (depth above the table).
+//! - [`center_on_object`]: whether a grasp's centre is on the object of a mask (the data set's, or
+//!   `grasp_dataset::object_mask_from_depth`, the one depth mask).
 //! - [`raster`]: the anchors' rasterised IoU, for comparison only.
 //! - [`mod@bench`]: the accuracy and throughput check behind `grasp bench-metric`.
 //!
@@ -17,8 +18,9 @@
 //! - A value within [`TIE_TOLERANCE`] (1e-12) of a threshold is a tie and fails the strict test,
 //!   so pairs whose exact IoU is the threshold (the fixture holds 50 at exactly 0.25) are decided
 //!   by geometry, not by the last bit of rounding.
-//! - "Centre on the object": the mask pixel nearest to the predicted centre (outside the image:
-//!   off). Centre distances go to the nearest ground-truth centre; the relative one divides by
+//! - "Centre on the object": the mask pixel nearest to the predicted centre or to a point of the
+//!   opening axis within a quarter of the opening of it (outside the image: off); see
+//!   [`center_on_object`]. An empty mask counts as no mask. Centre distances go to the nearest ground-truth centre; the relative one divides by
 //!   that rectangle's length. Summary means use the top-1 prediction of images with ground truth.
 //! - The raster comparison follows GR-ConvNet and `skimage.draw.polygon` pixel for pixel; see
 //!   [`raster`].
@@ -51,10 +53,8 @@ mod iou;
 mod polygon;
 pub mod raster;
 mod sweep;
-mod table;
 
 pub use error::MetricsError;
-pub use eval::{evaluate_image, EvalSummary, Evaluator, ImageRecord, PredictionRecord};
+pub use eval::{center_on_object, evaluate_image, EvalSummary, Evaluator, ImageRecord, PredictionRecord};
 pub use iou::{angle_below, angle_diff, iou_above, matches, polygon_iou, rect_iou, TIE_TOLERANCE};
 pub use sweep::{angle_key, jaccard_key, SweepConfig};
-pub use table::object_mask_from_depth;

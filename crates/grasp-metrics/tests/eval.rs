@@ -73,11 +73,12 @@ fn top_n_and_matched_indices() {
 
 #[test]
 fn off_object_successes_are_reported() {
-    // The object covers columns 90..=110 only; a prediction shifted by 0.4 lengths (24 px)
-    // still passes the rectangle metric (IoU 0.43) but is centred off the object.
+    // The object covers columns 95..=105 only; a prediction shifted by 0.4 lengths (24 px)
+    // still passes the rectangle metric (IoU 0.43) but is centred off the object: the inner half
+    // of its opening (columns 109..=139) misses it.
     let mut mask = Array2::from_elem((200, 200), false);
     for r in 90..=110 {
-        for c in 90..=110 {
+        for c in 95..=105 {
             mask[[r, c]] = true;
         }
     }
@@ -134,4 +135,29 @@ fn merge_and_push_record() {
     let other = Evaluator::new(SweepConfig { top_n: 5, ..cfg });
     assert!(a.merge(other).is_err());
     assert!(Evaluator::try_new(SweepConfig { top_n: 0, ..SweepConfig::default() }).is_err());
+}
+
+#[test]
+fn a_grasp_across_a_gap_is_on_the_object_and_an_empty_mask_is_no_mask() {
+    // A ring: material at columns 80..=85 and 115..=120, a hole in between. The ground truth
+    // grasps the near side of the ring with its centre in the hole, 12 px from the material:
+    // within a quarter of its 60 px opening, so on the object; 20 px away is not.
+    let mut mask = Array2::from_elem((200, 200), false);
+    for r in 80..=120 {
+        for c in (80..=85).chain(115..=120) {
+            mask[[r, c]] = true;
+        }
+    }
+    let across = GraspRect::new(97.0, 100.0, 0.0, 60.0, 20.0);
+    assert!(!mask[[100, 97]]);
+    assert!(grasp_metrics::center_on_object(&mask.view(), &across));
+    let far = GraspRect::new(100.0, 100.0, 0.0, 36.0, 20.0);
+    assert!(!grasp_metrics::center_on_object(&mask.view(), &far), "9 px reach misses 15 px gaps");
+    let turned = GraspRect::new(100.0, 100.0, std::f64::consts::FRAC_PI_2, 60.0, 20.0);
+    assert!(!grasp_metrics::center_on_object(&mask.view(), &turned), "the opening axis runs down the hole");
+
+    let empty = Array2::from_elem((200, 200), false);
+    let rec = evaluate_image(&SweepConfig::default(), "flat", &[g(gt(), 1.0)], &[gt()], Some(empty.view()));
+    assert!(!rec.has_mask);
+    assert_eq!((rec.success_on_object, rec.predictions[0].center_on_object), (None, None));
 }
