@@ -5,6 +5,8 @@
 use std::process::ExitCode;
 
 #[cfg(test)]
+mod arch_doc;
+#[cfg(test)]
 mod checks;
 mod forward;
 mod libtorch;
