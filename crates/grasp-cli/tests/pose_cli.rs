@@ -1,5 +1,6 @@
 //! `grasp pose` on the fixture's camera and transform (shared/fixtures/pose.json), written out
-//! as the YAML and JSON files a user would have.
+//! as the YAML and JSON files a user would have. The fixture's values were made by
+//! `../shared/fixtures/make_pose_fixtures.py` (OpenCV `undistortPoints` + numpy).
 use std::path::PathBuf;
 use std::process::Command;
 

@@ -10,8 +10,9 @@ pub enum CropMode {
     /// The centre of the image; never looks at labels. The test-time default.
     #[default]
     ImageCentre,
-    /// Centred on the object: the data set's mask if it has one, else the pixels above the fitted
-    /// table plane ([`crate::object_mask_from_depth`]). Never looks at labels.
+    /// Centred on the object: the data set's mask if it has one, else the pixels above the table
+    /// surface (a robust quadric of inverse depth, opened; [`crate::object_mask_from_depth`]).
+    /// Never looks at labels.
     ObjectFromDepth,
     /// The anchors' crop (GR-ConvNet, GG-CNN): centred on the mean of the ground-truth corners.
     /// It looks at the labels, so test scores with it are optimistic.

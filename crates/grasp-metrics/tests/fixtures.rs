@@ -1,5 +1,6 @@
 //! The exact metric against `fixtures/rect_iou.json` (shapely 2.2), and the anchors' raster
-//! method against the same pairs.
+//! method against the same pairs. The reference values were made by
+//! `../shared/fixtures/make_rect_fixtures.py`.
 
 use grasp_core::{GraspRect, Point};
 use grasp_metrics::bench::{load_fixture, PairCase};

@@ -27,7 +27,8 @@
 //!   the factor).
 //! - **GFAB** bottleneck C/4; **LFEB** 3 dense 3x3 layers of growth C/2 (see [`blocks`]).
 //! - **Transposed convs** between stages: 4x4, stride 2, padding 1 (exactly x2), then BN + ReLU.
-//! - **Ablations**: without GLFF a stage is one 3x3 conv + ReLU with the stage's channels;
+//! - **Ablations**: without GLFF a stage has no fusion module (the identity: the stage's input
+//!   features go straight to its head);
 //!   without deformable conv `res5.conv2` is a plain 3x3 conv; single scale keeps only the S head
 //!   (stages 1 and 2 still run, without heads).
 //! - **Loss**: each term a mean (not a sum) over pixels; see [`multi_scale_loss`].

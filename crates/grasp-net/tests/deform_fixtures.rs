@@ -1,4 +1,5 @@
-//! Our deformable convolution against torchvision's (`shared/fixtures/deform_conv`).
+//! Our deformable convolution against torchvision's (`shared/fixtures/deform_conv`). The
+//! reference values were made by `../shared/fixtures/make_deform_fixtures.py`.
 use grasp_net::deform::fixtures::{check_case, default_dir, load_dir, TOLERANCE};
 use tch::Device;
 

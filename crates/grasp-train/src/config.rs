@@ -360,7 +360,8 @@ impl TrainConfig {
     pub fn decode_config(&self) -> DecodeConfig {
         let mut d = DecodeConfig::for_encoding(&self.encode_config());
         d.top_n = self.top_n.max(1);
-        // Peaks closer than a fifth of the input are the same grasp region at this scale.
+        // Peaks closer than about a tenth of the input (size / 11) are the same grasp region at
+        // this scale.
         d.min_distance_px = (self.size / 11).max(2);
         d
     }

@@ -1,4 +1,5 @@
-//! The fixture of OpenCV `undistortPoints` + numpy (`shared/fixtures/pose.json`).
+//! The fixture of OpenCV `undistortPoints` + numpy (`shared/fixtures/pose.json`). The reference
+//! values were made by `../shared/fixtures/make_pose_fixtures.py`.
 mod common;
 
 use approx::assert_abs_diff_eq;
