@@ -10,8 +10,9 @@ pub enum CropMode {
     /// The centre of the image; never looks at labels. The test-time default.
     #[default]
     ImageCentre,
-    /// Centred on the object: the data set's mask if it has one, else the pixels above the fitted
-    /// table plane ([`crate::object_mask_from_depth`]). Never looks at labels.
+    /// Centred on the object: the data set's mask if it has one, else the pixels above the table
+    /// surface (a robust quadric of inverse depth, opened; [`crate::object_mask_from_depth`]).
+    /// Never looks at labels.
     ObjectFromDepth,
     /// The anchors' crop (GR-ConvNet, GG-CNN): centred on the mean of the ground-truth corners.
     /// It looks at the labels, so test scores with it are optimistic.
@@ -151,7 +152,7 @@ pub(crate) fn raw_centre(sample: &Sample, mode: CropMode, mask: &Array2<bool>) -
     let image_centre = Point::new((sample.cols() as f64 - 1.0) / 2.0, (sample.rows() as f64 - 1.0) / 2.0);
     match mode {
         CropMode::ImageCentre => image_centre,
-        CropMode::ObjectFromDepth => crate::table::object_centre(mask).unwrap_or(image_centre),
+        CropMode::ObjectFromDepth => crate::mask::object_centre(mask).unwrap_or(image_centre),
         CropMode::LabelCentred => {
             let pts: Vec<Point> = sample.positives.iter().flat_map(|r| r.corners()).collect();
             if pts.is_empty() {
