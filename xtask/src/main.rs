@@ -25,8 +25,8 @@ usage: cargo xtask <command> [args...]
   train           train; with no arguments, the quick preset on fresh synthetic data
   <other>         any grasp subcommand (eval, predict, export, bench-metric, bench-infer,
                   bench-train, check-deform, dataset-stats, encode-labels, synth,
-                  show-sample, model-info, pose, reproduce, import-grconvnet), arguments
-                  forwarded
+                  show-sample, model-info, pose, reproduce, import-grconvnet, serve,
+                  bench-serve), arguments forwarded
 
 environment: LIBTORCH (use this libtorch), GRASP_CACHE (cache folder, default ~/.cache/grasp-rs)";
 

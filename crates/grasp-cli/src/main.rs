@@ -50,6 +50,10 @@ enum Command {
     Export(cmd::export::Args),
     /// Import an official GR-ConvNet3 file (pickled model or state dict) as a checkpoint.
     ImportGrconvnet(cmd::import_grconvnet::Args),
+    /// Serve ranked grasps with robot-frame poses over HTTP (loopback by default).
+    Serve(cmd::serve::Args),
+    /// Requests per second and latency percentiles of `serve`, on loopback.
+    BenchServe(cmd::bench_serve::Args),
     /// Time training steps, with and without the data pipeline.
     BenchTrain(cmd::bench_train::Args),
     /// Train and evaluate the paper net, its ablations and GR-ConvNet; write the report.
@@ -75,6 +79,8 @@ fn main() -> anyhow::Result<()> {
         Command::Predict(a) => cmd::predict::run(a),
         Command::Export(a) => cmd::export::run(a),
         Command::ImportGrconvnet(a) => cmd::import_grconvnet::run(a),
+        Command::Serve(a) => cmd::serve::run(a),
+        Command::BenchServe(a) => cmd::bench_serve::run(a),
         Command::BenchTrain(a) => cmd::bench_train::run(a),
         Command::Reproduce(a) => cmd::reproduce::run(a),
     }

@@ -85,10 +85,16 @@ fn json_output_matches_the_fixture() {
     let printed: Value = serde_json::from_slice(&run.stdout).expect("stdout is JSON");
     let written: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(printed, written);
-    let poses = printed.as_array().unwrap();
+    assert_eq!((&printed["schema"], &printed["command"]), (&Value::from(1), &Value::from("pose")));
+    let grasps = printed["grasps"].as_array().unwrap();
     let cases = s.fixture["cases"].as_array().unwrap();
-    assert_eq!(poses.len(), cases.len());
-    for (i, (p, c)) in poses.iter().zip(cases).enumerate() {
+    assert_eq!(grasps.len(), cases.len());
+    for (i, (g, c)) in grasps.iter().zip(cases).enumerate() {
+        assert_eq!(g["rank"], i + 1);
+        for (ours, input) in [("x", "u"), ("y", "v"), ("theta_rad", "theta"), ("length_px", "width_px")] {
+            assert_eq!(g[ours].as_f64(), c[input].as_f64(), "case {i} {ours}");
+        }
+        let p = &g["pose"];
         for key in [
             "center_in_camera",
             "center_in_robot",
@@ -153,6 +159,6 @@ fn depth_from_a_png_with_a_scale() {
     let run = grasp(&s, &["--json", "--depth", png.to_str().unwrap(), "--depth-scale", "0.001"]);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let poses: Value = serde_json::from_slice(&run.stdout).unwrap();
-    let z = poses[0]["center_in_camera"][2].as_f64().unwrap();
+    let z = poses["grasps"][0]["pose"]["center_in_camera"][2].as_f64().unwrap();
     assert!((z - 0.65).abs() < 1e-6, "{z}");
 }

@@ -46,6 +46,7 @@ mod error;
 pub mod eval;
 pub mod export;
 mod fsutil;
+pub mod grasps_json;
 pub mod grconvnet_import;
 mod guard;
 pub mod layout;
@@ -75,7 +76,10 @@ pub use export::{export, ExportInfo};
 pub use fsutil::set_fault_hook;
 pub use layout::RunLayout;
 pub use log::EpochRecord;
-pub use predict::{predict_files, Calibration, PredictOutput, PredictRequest};
+pub use predict::{
+    predict_files, predict_input, read_input, Calibration, PoseFrame, PredictOutput, PredictRequest,
+    RgbdInput, Sources,
+};
 pub use predictor::Predictor;
 pub use train::{
     train, train_with, BatchProgress, RunInfo, Silent, TrainObserver, TrainOptions, TrainOutcome,

@@ -7,7 +7,7 @@ use grasp_core::{GraspRect, Point};
 use grasp_dataset::{io, Sample};
 use grasp_net::Precision;
 use ndarray::Array3;
-use robot_pose::{CameraIntrinsics, DepthKind, GripperPose, ImageGrasp, PoseConfig};
+use robot_pose::{CameraIntrinsics, DepthImage, DepthKind, GripperPose, ImageGrasp, Isometry3, PoseConfig};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -57,8 +57,13 @@ pub struct PredictedGrasp {
     pub pose_error: Option<String>,
 }
 
+/// The JSON of `grasp predict --json` and `grasp serve`: schema 1 of docs/formats.md.
 #[derive(Clone, Debug, Serialize)]
 pub struct PredictOutput {
+    /// [`crate::grasps_json::SCHEMA_VERSION`].
+    pub schema: u32,
+    /// `"predict"` or `"serve"`.
+    pub command: String,
     pub rgb: String,
     pub depth: String,
     pub checkpoint: String,
@@ -72,8 +77,36 @@ pub struct PredictOutput {
     pub overlay: Option<String>,
 }
 
-/// Reads an RGB image and its depth TIFF (metres; holes inpainted) into a sample without labels.
-pub fn read_rgbd(rgb: &Path, depth: &Path) -> Result<Sample> {
+/// A calibration read from its files: what a robot-frame pose needs besides the grasp and the
+/// depth. `grasp serve` reads it once at start-up.
+#[derive(Clone, Debug)]
+pub struct PoseFrame {
+    pub camera: CameraIntrinsics,
+    pub robot_from_camera: Isometry3<f64>,
+    pub pose: PoseConfig,
+}
+
+impl Calibration {
+    pub fn load(&self) -> Result<PoseFrame> {
+        Ok(PoseFrame {
+            camera: CameraIntrinsics::from_camera_info_yaml(&self.camera_info)?,
+            robot_from_camera: robot_pose::load_robot_from_camera(&self.robot_from_camera)?,
+            pose: self.pose,
+        })
+    }
+}
+
+/// An RGB-D pair as read from its files: the network's sample (depth holes inpainted) and the
+/// depth as read (holes kept), which robot poses use so that a hole is not a made-up depth.
+#[derive(Clone, Debug)]
+pub struct RgbdInput {
+    pub sample: Sample,
+    pub depth: DepthImage,
+}
+
+/// Reads an RGB image and its aligned depth (float TIFF in metres; integer PNG or TIFF in
+/// millimetres, see `grasp_dataset::io::read_depth_tiff`). Errors name the file at fault.
+pub fn read_input(rgb: &Path, depth: &Path) -> Result<RgbdInput> {
     let rgb_a = io::read_rgb(rgb)?;
     let mut d = io::read_depth_tiff(depth)?;
     let (r, c, _) = rgb_a.dim();
@@ -86,9 +119,10 @@ pub fn read_rgbd(rgb: &Path, depth: &Path) -> Result<Sample> {
             rgb.display()
         )));
     }
+    let as_read = DepthImage::from_metres(c as u32, r as u32, d.iter().copied().collect())?;
     grasp_dataset::inpaint::inpaint_depth(&mut d);
     let id = rgb.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    Ok(Sample {
+    let sample = Sample {
         id: id.clone(),
         object_id: id,
         rgb: rgb_a,
@@ -96,7 +130,13 @@ pub fn read_rgbd(rgb: &Path, depth: &Path) -> Result<Sample> {
         mask: None,
         positives: vec![],
         negatives: vec![],
-    })
+    };
+    Ok(RgbdInput { sample, depth: as_read })
+}
+
+/// Reads an RGB image and its depth (metres; holes inpainted) into a sample without labels.
+pub fn read_rgbd(rgb: &Path, depth: &Path) -> Result<Sample> {
+    Ok(read_input(rgb, depth)?.sample)
 }
 
 fn describe(rank: usize, r: &GraspRect, quality: f64) -> PredictedGrasp {
@@ -116,30 +156,37 @@ fn describe(rank: usize, r: &GraspRect, quality: f64) -> PredictedGrasp {
     }
 }
 
-pub fn predict_files(req: &PredictRequest) -> Result<PredictOutput> {
-    let ckpt = Checkpoint::open(&req.checkpoint)?;
-    let mut predictor = Predictor::from_checkpoint(&ckpt, req.device, req.precision)?;
-    predictor.set_top_n(req.top_n);
-    let sample = read_rgbd(&req.rgb, &req.depth)?;
+/// What the JSON says the inputs were: `command` and the names of the files.
+#[derive(Clone, Debug)]
+pub struct Sources {
+    pub command: &'static str,
+    pub rgb: String,
+    pub depth: String,
+    pub checkpoint: String,
+}
+
+/// The one prediction path of `grasp predict` and `grasp serve`: the ranked grasps of `input`,
+/// each with its robot-frame pose (or why it has none) when `frame` is given.
+pub fn predict_input(
+    predictor: &Predictor,
+    input: &RgbdInput,
+    frame: Option<&PoseFrame>,
+    sources: Sources,
+) -> Result<(PredictOutput, SamplePrediction)> {
     let t = Instant::now();
-    let pred = predictor.predict_sample(&sample)?;
+    let pred = predictor.predict_sample(&input.sample)?;
     let ms = 1e3 * t.elapsed().as_secs_f64();
     let mut grasps: Vec<PredictedGrasp> =
         pred.grasps.iter().enumerate().map(|(i, g)| describe(i + 1, &g.rect, g.quality)).collect();
-    if let Some(cal) = &req.calibration {
-        let camera = CameraIntrinsics::from_camera_info_yaml(&cal.camera_info)?;
-        let robot_from_camera = robot_pose::load_robot_from_camera(&cal.robot_from_camera)?;
-        // The depth as read (holes kept), integers in millimetres as for the network's input.
-        let depth = robot_pose::DepthFile::read(&req.depth)?
-            .into_metres(Some(grasp_dataset::io::INTEGER_DEPTH_SCALE_M))?;
+    if let Some(f) = frame {
         let image_grasps: Vec<ImageGrasp> =
             pred.grasps.iter().map(|g| ImageGrasp::from_rect(&g.rect)).collect();
         let poses = robot_pose::try_poses_for_grasps(
             &image_grasps,
-            Some(&depth),
-            &camera,
-            &robot_from_camera,
-            &cal.pose,
+            Some(&input.depth),
+            &f.camera,
+            &f.robot_from_camera,
+            &f.pose,
         )?;
         for (g, p) in grasps.iter_mut().zip(poses) {
             match p {
@@ -148,21 +195,41 @@ pub fn predict_files(req: &PredictRequest) -> Result<PredictOutput> {
             }
         }
     }
-    if let Some(path) = &req.overlay {
-        write_overlay(path, &sample.rgb, &pred)?;
-    }
-    Ok(PredictOutput {
-        rgb: req.rgb.display().to_string(),
-        depth: req.depth.display().to_string(),
-        checkpoint: ckpt.sidecar.display().to_string(),
-        image_cols: sample.cols(),
-        image_rows: sample.rows(),
+    let out = PredictOutput {
+        schema: crate::grasps_json::SCHEMA_VERSION,
+        command: sources.command.into(),
+        rgb: sources.rgb,
+        depth: sources.depth,
+        checkpoint: sources.checkpoint,
+        image_cols: input.sample.cols(),
+        image_rows: input.sample.rows(),
         crop_size_px: predictor.crop.size,
         crop_window_px: predictor.crop.window(),
         ms,
         grasps,
-        overlay: req.overlay.as_ref().map(|p| p.display().to_string()),
-    })
+        overlay: None,
+    };
+    Ok((out, pred))
+}
+
+pub fn predict_files(req: &PredictRequest) -> Result<PredictOutput> {
+    let ckpt = Checkpoint::open(&req.checkpoint)?;
+    let mut predictor = Predictor::from_checkpoint(&ckpt, req.device, req.precision)?;
+    predictor.set_top_n(req.top_n);
+    let input = read_input(&req.rgb, &req.depth)?;
+    let frame = req.calibration.as_ref().map(Calibration::load).transpose()?;
+    let sources = Sources {
+        command: "predict",
+        rgb: req.rgb.display().to_string(),
+        depth: req.depth.display().to_string(),
+        checkpoint: ckpt.sidecar.display().to_string(),
+    };
+    let (mut out, pred) = predict_input(&predictor, &input, frame.as_ref(), sources)?;
+    if let Some(path) = &req.overlay {
+        write_overlay(path, &input.sample.rgb, &pred)?;
+        out.overlay = Some(path.display().to_string());
+    }
+    Ok(out)
 }
 
 /// What `--depth-kind` means for a depth TIFF.

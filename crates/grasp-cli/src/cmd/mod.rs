@@ -1,6 +1,7 @@
 //! One module per subcommand: each has `Args` (clap) and `run`.
 pub mod bench_infer;
 pub mod bench_metric;
+pub mod bench_serve;
 pub mod bench_train;
 pub mod check_deform;
 mod dataset_args;
@@ -15,6 +16,7 @@ pub mod pose;
 pub mod predict;
 pub mod reproduce;
 pub mod scene_stats;
+pub mod serve;
 pub mod show_sample;
 pub mod synth;
 pub mod train;

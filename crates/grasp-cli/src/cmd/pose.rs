@@ -3,6 +3,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use grasp_train::grasps_json::{PoseReport, PoseSources};
 use robot_pose::{
     load_robot_from_camera, load_robot_from_camera_eye_in_hand, poses_for_grasps, CameraIntrinsics,
     DepthImage, DepthKind, GripperPose, ImageGrasp, PoseConfig,
@@ -46,10 +47,11 @@ pub struct Args {
     /// The camera's working range in metres, MIN,MAX: a grasp depth outside it is an error.
     #[arg(long, value_name = "MIN,MAX", value_delimiter = ',', num_args = 2)]
     pub depth_range_m: Option<Vec<f64>>,
-    /// Print a JSON array (same order as the input) instead of a table.
+    /// Print the grasps with their poses (same order as the input) as JSON, schema 1 of
+    /// docs/formats.md (the layout of `grasp predict --json`), instead of a table.
     #[arg(long)]
     pub json: bool,
-    /// Also write the JSON array to this file (atomically).
+    /// Also write that JSON to this file (atomically).
     #[arg(long, value_name = "FILE")]
     pub output: Option<PathBuf>,
 }
@@ -83,7 +85,15 @@ pub fn run(args: Args) -> Result<()> {
     };
     let poses = poses_for_grasps(&grasps, depth.as_ref(), &camera, &robot_from_camera, &cfg)
         .with_context(|| format!("{}", args.input.display()))?;
-    let json = serde_json::to_string_pretty(&poses)?;
+    let shown = |p: &Option<PathBuf>| p.as_ref().map(|p| p.display().to_string());
+    let sources = PoseSources {
+        camera_info: args.camera_info.display().to_string(),
+        robot_from_camera: shown(&args.robot_from_camera),
+        robot_from_gripper: shown(&args.robot_from_gripper),
+        gripper_from_camera: shown(&args.gripper_from_camera),
+        depth: shown(&args.depth),
+    };
+    let json = serde_json::to_string_pretty(&PoseReport::new(sources, &grasps, &poses))?;
     if let Some(out) = &args.output {
         write_atomically(out, json.as_bytes())?;
     }
