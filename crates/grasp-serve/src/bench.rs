@@ -174,3 +174,23 @@ pub fn bench_serve(
         threads: tch::get_num_threads(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::multipart_body;
+
+    #[test]
+    fn multipart_body_frames_each_file_with_its_field_name() {
+        let (ct, body) = multipart_body(&[("rgb", "a.png", b"\x89PNG"), ("depth", "d.tiff", b"II*\0")]);
+        let boundary = ct.strip_prefix("multipart/form-data; boundary=").expect("a multipart type");
+        let text = String::from_utf8_lossy(&body);
+        assert_eq!(text.matches(&format!("--{boundary}\r\n")).count(), 2);
+        assert!(text.ends_with(&format!("--{boundary}--\r\n")));
+        assert!(
+            text.contains("name=\"rgb\"; filename=\"a.png\"")
+                && text.contains("name=\"depth\"; filename=\"d.tiff\"")
+        );
+        // The file bytes are framed by the blank line after the headers and the CRLF before the next.
+        assert!(body.windows(10).any(|w| w == b"\r\n\r\nII*\0\r\n"));
+    }
+}

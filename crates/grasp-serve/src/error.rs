@@ -35,3 +35,16 @@ impl ServeError {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::ServeError;
+
+    #[test]
+    fn the_client_is_blamed_only_for_its_upload() {
+        assert_eq!(ServeError::BadRequest("rgb: expected a PNG".into()).status(), 400);
+        let io = ServeError::io("/tmp/x", std::io::Error::other("disk full"));
+        assert_eq!(io.status(), 500);
+        assert!(io.to_string().contains("/tmp/x"));
+    }
+}

@@ -4,9 +4,9 @@
 //!
 //! # Endpoints
 //! - `POST /grasps[?top_n=N]`: `multipart/form-data` with two file fields, `rgb` (a colour PNG)
-//!   and `depth` (aligned to it: a 16-bit PNG or an integer TIFF in units of
-//!   [`ServeConfig::depth_scale_m`], or a float32 TIFF in metres). 200 with the schema-1
-//!   document (`"command": "serve"`); 400 with `{"error": ...}` for a bad upload.
+//!   and `depth` (aligned to it: a float32 TIFF in metres, or a 16-bit PNG / integer TIFF in
+//!   millimetres), read by `grasp predict`'s own functions ([`grasp_train::read_input`]). 200
+//!   with the schema-1 document (`"command": "serve"`); 400 with `{"error": ...}` for a bad upload.
 //! - `GET /health`: 200 with `{"status": "ok", "schema": 1, "checkpoint": ..., ...}`.
 //!
 //! The network runs on blocking threads, one request at a time (libtorch uses every core for one
