@@ -45,15 +45,21 @@ pub enum DepthKindArg {
     Range,
 }
 
+impl DepthKindArg {
+    pub fn kind(self) -> DepthKind {
+        match self {
+            Self::Z => DepthKind::ZDepth,
+            Self::Range => DepthKind::Range,
+        }
+    }
+}
+
 pub fn run(a: Args) -> Result<()> {
     let calibration = match (&a.camera_info, &a.robot_from_camera) {
         (Some(c), Some(t)) => Some(Calibration {
             camera_info: c.clone(),
             robot_from_camera: t.clone(),
-            pose: grasp_train::predict::pose_config(match a.depth_kind {
-                DepthKindArg::Z => DepthKind::ZDepth,
-                DepthKindArg::Range => DepthKind::Range,
-            }),
+            pose: grasp_train::predict::pose_config(a.depth_kind.kind()),
         }),
         _ => None,
     };

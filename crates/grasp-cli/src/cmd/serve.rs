@@ -4,7 +4,6 @@ use anyhow::{Context, Result};
 use grasp_net::Precision;
 use grasp_serve::{GraspService, ServeConfig};
 use grasp_train::DeviceKind;
-use robot_pose::{DepthKind, PoseConfig};
 use std::io::Write;
 use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
@@ -52,12 +51,9 @@ impl ServiceArgs {
         if let Some(t) = self.threads {
             tch::set_num_threads(t.max(1) as i32);
         }
-        let depth_kind = match self.depth_kind {
-            DepthKindArg::Z => DepthKind::ZDepth,
-            DepthKindArg::Range => DepthKind::Range,
-        };
         let cfg = ServeConfig {
-            pose: PoseConfig { depth_kind, ..PoseConfig::default() },
+            // The pose settings of `grasp predict` with a calibration.
+            pose: grasp_train::predict::pose_config(self.depth_kind.kind()),
             top_n: self.top_n.max(1),
             device: self.device.device()?,
             precision: self.precision,
