@@ -22,8 +22,8 @@ fn main() {
     let rounds: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(10);
     tch::set_num_threads(2);
     let opts = (Kind::Float, Device::Cpu);
-    // Inference at 224 (batch 1, S/4 = 56) and training at 112 (batch 8, S/4 = 28).
-    for (n, s, train) in [(1, 56, false), (1, 56, true), (8, 28, true)] {
+    // Inference at 224 (batch 1, S/4 = 56), training at 112 (batch 8, S/4 = 28) and at 224 (batch 4).
+    for (n, s, train) in [(1, 56, false), (1, 56, true), (8, 28, true), (4, 56, true)] {
         let x = grasp_net::layers::to_channels_last(&Tensor::randn([n, 128, s, s], opts))
             .set_requires_grad(train);
         let offset = (Tensor::randn([n, 18, s, s], opts) * 0.5).set_requires_grad(train);
