@@ -48,14 +48,17 @@ async fn grasps(
     multipart: Result<Multipart, MultipartRejection>,
 ) -> Response {
     // axum's own rejections are plain text; a client gets the same JSON error for every refusal.
-    let Ok(Query(query)) = query else {
-        return error(400, "the query takes only top_n, a whole number of at least 1".into());
-    };
     let multipart = match multipart {
         Ok(m) => m,
         Err(e) => return error(400, format!("{}: {EXPECTED}", e.body_text())),
     };
-    let upload = match read_upload(multipart).await {
+    // The body is read before the query is judged: answering while the client still sends its
+    // upload closes the connection under it, and the client sees a broken pipe, not the 400.
+    let upload = read_upload(multipart).await;
+    let Ok(Query(query)) = query else {
+        return error(400, "the query takes only top_n, a whole number of at least 1".into());
+    };
+    let upload = match upload {
         Ok(u) => u,
         Err(e) => return error(e.status(), e.to_string()),
     };
@@ -75,6 +78,8 @@ async fn read_upload(mut multipart: Multipart) -> Result<Upload, ServeError> {
         |e: axum::extract::multipart::MultipartError| ServeError::BadRequest(format!("multipart body: {e}"));
     let mut up = Upload::default();
     let (mut has_rgb, mut has_depth) = (false, false);
+    // An unknown field is refused after the whole body is read (see `grasps`).
+    let mut unknown = None;
     while let Some(field) = multipart.next_field().await.map_err(bad)? {
         let name = field.name().unwrap_or_default().to_string();
         let file = field.file_name().map_or_else(|| name.clone(), str::to_string);
@@ -82,8 +87,13 @@ async fn read_upload(mut multipart: Multipart) -> Result<Upload, ServeError> {
         match name.as_str() {
             "rgb" => (up.rgb, up.rgb_name, has_rgb) = (bytes, file, true),
             "depth" => (up.depth, up.depth_name, has_depth) = (bytes, file, true),
-            other => return Err(ServeError::BadRequest(format!("unknown field {other:?}: {EXPECTED}"))),
+            other => {
+                unknown.get_or_insert_with(|| other.to_string());
+            }
         }
+    }
+    if let Some(other) = unknown {
+        return Err(ServeError::BadRequest(format!("unknown field {other:?}: {EXPECTED}")));
     }
     match (has_rgb, has_depth) {
         (true, true) => Ok(up),
