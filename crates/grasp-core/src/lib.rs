@@ -1,4 +1,5 @@
-//! Grasp types and the image-frame conventions every crate shares (`../shared/SPEC.md`).
+//! Grasp types and the image-frame conventions every crate shares (`../shared/SPEC.md`), and the
+//! workspace's one atomic file write ([`atomic`], std only).
 //!
 //! Pixel coordinates: `x` = column, `y` = row, origin top-left, `y` down; integers are pixel
 //! centres. A grasp angle `theta` (radians) is the direction of the gripper's opening axis,
@@ -22,6 +23,7 @@
 //! ```
 
 mod angle;
+pub mod atomic;
 mod rect;
 
 pub use angle::{angle_diff_mod_pi, canonical_angle};

@@ -41,3 +41,10 @@ impl DatasetError {
         Self::Image { path: path.into(), message: message.to_string() }
     }
 }
+
+/// An atomic write's I/O failure is an I/O error of the file it names.
+impl From<grasp_core::atomic::AtomicWriteError> for DatasetError {
+    fn from(e: grasp_core::atomic::AtomicWriteError) -> Self {
+        Self::Io { path: e.path, source: e.source }
+    }
+}

@@ -2,7 +2,7 @@
 use crate::DatasetError;
 use ndarray::{Array2, Array3};
 use std::io::{BufWriter, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// An RGB PNG (or any 8-bit image the `image` crate reads) as `(rows, cols, 3)`.
 pub fn read_rgb(path: &Path) -> Result<Array3<u8>, DatasetError> {
@@ -38,29 +38,12 @@ pub fn read_depth_tiff(path: &Path) -> Result<Array2<f32>, DatasetError> {
 }
 
 /// Writes `path` through a temporary file in the same folder and a rename, so readers never see a
-/// half-written file.
+/// half-written file ([`grasp_core::atomic`]); `write`'s message becomes the error of `path`.
 pub fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<std::fs::File>) -> Result<(), String>,
 ) -> Result<(), DatasetError> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    // Unique per process and call, so threads writing the same file never share a temporary.
-    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let tmp: PathBuf = dir.join(format!(".{name}.tmp{}-{n}", std::process::id()));
-    let result = (|| {
-        let file = std::fs::File::create(&tmp).map_err(|e| DatasetError::io(&tmp, e))?;
-        let mut w = BufWriter::new(file);
-        write(&mut w).map_err(|m| DatasetError::image(path, m))?;
-        let file = w.into_inner().map_err(|e| DatasetError::io(&tmp, e.into_error()))?;
-        file.sync_all().map_err(|e| DatasetError::io(&tmp, e))?;
-        std::fs::rename(&tmp, path).map_err(|e| DatasetError::io(path, e))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    grasp_core::atomic::write_buffered(path, |w| write(w).map_err(|m| DatasetError::image(path, m)))
 }
 
 /// A float32 single-channel TIFF in metres (the layout of Cornell's generated `d.tiff`).

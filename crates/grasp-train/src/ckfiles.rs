@@ -96,8 +96,9 @@ pub fn remove_unnamed(dir: &Path, name: &str) -> Result<Vec<PathBuf>> {
 }
 
 /// What a killed run can leave in a checkpoint folder: temporary files of atomic writes
-/// (`.X.tmpPID`) and tensor generations that no sidecar names. Only called by the process that
-/// holds the run's lock, so no live writer owns them. Returns the removed paths.
+/// (`.X.tmpPID-N`, `grasp_core::atomic::temp_beside`) and tensor generations that no sidecar
+/// names. Only called by the process that holds the run's lock, so no live writer owns them.
+/// Returns the removed paths.
 pub fn remove_stale(dir: &Path) -> Result<Vec<PathBuf>> {
     let mut removed = Vec::new();
     let names = file_names(dir)?;

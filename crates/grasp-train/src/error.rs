@@ -84,3 +84,10 @@ fn describe_mismatch(missing: &[String], unexpected: &[String], shapes: &[String
 }
 
 pub type Result<T, E = TrainError> = std::result::Result<T, E>;
+
+/// An atomic write's I/O failure is an I/O error of the file it names.
+impl From<grasp_core::atomic::AtomicWriteError> for TrainError {
+    fn from(e: grasp_core::atomic::AtomicWriteError) -> Self {
+        Self::io(e.path, e.source)
+    }
+}

@@ -2,7 +2,7 @@
 use crate::error::{Result, TrainError};
 use std::cell::RefCell;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// A test's callback at each fault point (see [`set_fault_hook`]).
 pub type FaultHook = Box<dyn Fn(&str)>;
@@ -28,45 +28,21 @@ pub(crate) fn fault_point(step: &str) {
     });
 }
 
-/// The temporary path beside `path` that an atomic write goes through.
-pub fn temp_beside(path: &Path) -> PathBuf {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    dir.join(format!(".{name}.tmp{}", std::process::id()))
-}
-
 /// Lets `write` produce the file at a temporary path (it may be any writer, e.g. libtorch), then
-/// renames it over `path`.
+/// renames it over `path` ([`grasp_core::atomic::write_via_temp`]), creating the folder first.
+/// Its fault point, `temp written: TMP`, is between the complete temporary and the rename.
 pub fn write_via_temp(path: &Path, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| TrainError::io(dir, e))?;
     }
-    let tmp = temp_beside(path);
-    let result = write(&tmp).and_then(|()| {
-        if let Ok(f) = std::fs::File::open(&tmp) {
-            let _ = f.sync_all();
-        }
-        fault_point(&format!("temp written: {}", tmp.display()));
-        std::fs::rename(&tmp, path).map_err(|e| TrainError::io(path, e))?;
-        // The rename is atomic for a killed process; syncing the folder also keeps it on power loss.
-        if let Some(dir) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
-            if let Ok(d) = std::fs::File::open(dir) {
-                let _ = d.sync_all();
-            }
-        }
-        Ok(())
-    });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    grasp_core::atomic::write_via_temp(path, write, |tmp| {
+        fault_point(&format!("temp written: {}", tmp.display()))
+    })
 }
 
 pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
     write_via_temp(path, |tmp| {
-        let mut f = std::fs::File::create(tmp).map_err(|e| TrainError::io(tmp, e))?;
-        f.write_all(bytes).map_err(|e| TrainError::io(tmp, e))?;
-        f.sync_all().map_err(|e| TrainError::io(tmp, e))
+        grasp_core::atomic::write_synced(tmp, |w| w.write_all(bytes).map_err(|e| TrainError::io(tmp, e)))
     })
 }
 

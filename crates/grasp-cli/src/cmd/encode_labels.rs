@@ -97,24 +97,14 @@ fn write_png(dir: &Path, name: &str, img: &image::DynamicImage) -> anyhow::Resul
     write_atomic(dir, name, |w| Ok(img.write_to(w, image::ImageFormat::Png)?))
 }
 
-/// Writes `dir/name` through a temporary file in `dir`, renamed into place once complete.
+/// Writes `dir/name` atomically ([`grasp_core::atomic`]).
 fn write_atomic(
     dir: &Path,
     name: &str,
     fill: impl FnOnce(&mut BufWriter<File>) -> anyhow::Result<()>,
 ) -> anyhow::Result<PathBuf> {
     let path = dir.join(name);
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| -> anyhow::Result<()> {
-        let mut w = BufWriter::new(File::create(&tmp)?);
-        fill(&mut w)?;
-        w.into_inner().map_err(|e| e.into_error())?.sync_all()?;
-        std::fs::rename(&tmp, &path)?;
-        Ok(())
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e).with_context(|| format!("cannot write {}", path.display()));
-    }
+    grasp_core::atomic::write_buffered(&path, fill)
+        .with_context(|| format!("cannot write {}", path.display()))?;
     Ok(path)
 }

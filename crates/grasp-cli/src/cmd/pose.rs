@@ -95,7 +95,8 @@ pub fn run(args: Args) -> Result<()> {
     };
     let json = serde_json::to_string_pretty(&PoseReport::new(sources, &grasps, &poses))?;
     if let Some(out) = &args.output {
-        write_atomically(out, json.as_bytes())?;
+        grasp_core::atomic::write_bytes(out, json.as_bytes())
+            .with_context(|| format!("{}: cannot write", out.display()))?;
     }
     let mut stdout = std::io::stdout().lock();
     let printed =
@@ -139,17 +140,5 @@ fn write_table(out: &mut impl Write, grasps: &[ImageGrasp], poses: &[GripperPose
             g.u, g.v, g.theta, p.depth_m, p.width_m
         )?;
     }
-    Ok(())
-}
-
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().with_context(|| format!("{}: not a file name", path.display()))?;
-    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
-    let mut f = std::fs::File::create(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
-    f.write_all(bytes)
-        .and_then(|_| f.sync_all())
-        .with_context(|| format!("{}: cannot write", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))?;
     Ok(())
 }

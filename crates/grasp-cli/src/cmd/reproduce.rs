@@ -178,11 +178,9 @@ fn read_result(path: &Path) -> Option<RunResult> {
     serde_json::from_slice(&std::fs::read(path).ok()?).ok()
 }
 
+/// Writes `path` atomically ([`grasp_core::atomic`]), creating its folder first.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let tmp = dir.join(format!(".{}.tmp", path.file_name().and_then(|n| n.to_str()).unwrap_or("out")));
-    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path)
-        .with_context(|| format!("cannot move {} to {}", tmp.display(), path.display()))
+    grasp_core::atomic::write_bytes(path, bytes).with_context(|| format!("cannot write {}", path.display()))
 }
