@@ -1,5 +1,6 @@
 //! Grasp types and the image-frame conventions every crate shares (`../shared/SPEC.md`), and the
-//! workspace's one atomic file write ([`atomic`], std only).
+//! workspace's one atomic file write ([`atomic`]) and running min/max filter ([`van_herk`]), both
+//! std only.
 //!
 //! Pixel coordinates: `x` = column, `y` = row, origin top-left, `y` down; integers are pixel
 //! centres. A grasp angle `theta` (radians) is the direction of the gripper's opening axis,
@@ -25,6 +26,7 @@
 mod angle;
 pub mod atomic;
 mod rect;
+pub mod van_herk;
 
 pub use angle::{angle_diff_mod_pi, canonical_angle};
 pub use rect::{Grasp, GraspRect, Point};

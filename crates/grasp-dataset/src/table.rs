@@ -1,5 +1,6 @@
 //! The table surface and the objects standing on it, found from the depth image alone.
 use crate::inpaint;
+use grasp_core::van_herk::VanHerk;
 use ndarray::Array2;
 
 /// Focal length, as a fraction of the image width, assumed when range images are turned into
@@ -181,16 +182,17 @@ fn blur3(v: &[f32], rows: usize, cols: usize) -> Vec<f32> {
     out
 }
 
-/// Running `op` (max or min) over `window` pixels along each row; van Herk / Gil-Werman, so the
-/// cost does not grow with the window. Beyond the image each line is extended linearly (through
-/// its end pixel and the one half a window inside), so that a closing or opening leaves planes
-/// unchanged up to the border.
+/// Running `op` (max or min) over `window` pixels along each row; van Herk / Gil-Werman
+/// ([`grasp_core::van_herk`]), so the cost does not grow with the window. Beyond the image each
+/// line is extended linearly (through its end pixel and the one half a window inside), so that a
+/// closing or opening leaves planes unchanged up to the border.
 fn run_rows(v: &[f32], rows: usize, cols: usize, window: usize, op: fn(f32, f32) -> f32) -> Vec<f32> {
     let r = window / 2;
     let padded = cols + 2 * r;
     let reach = r.min(cols - 1).max(1);
     let mut out = vec![0f32; v.len()];
-    let (mut line, mut pre, mut suf) = (vec![0f32; padded], vec![0f32; padded], vec![0f32; padded]);
+    let mut line = vec![0f32; padded];
+    let mut filter = VanHerk::default();
     for row in 0..rows {
         let src = &v[row * cols..(row + 1) * cols];
         let slope_lo = (src[reach.min(cols - 1)] - src[0]) / reach as f32;
@@ -204,25 +206,13 @@ fn run_rows(v: &[f32], rows: usize, cols: usize, window: usize, op: fn(f32, f32)
                 src[k - r]
             };
         }
-        van_herk(&line, &mut pre, &mut suf, window, op);
-        for i in 0..cols {
-            out[row * cols + i] = op(suf[i], pre[i + 2 * r]);
-        }
+        filter.run(&line, 1, window, op, &mut out[row * cols..(row + 1) * cols]);
     }
     out
 }
 
-fn van_herk(line: &[f32], pre: &mut [f32], suf: &mut [f32], window: usize, op: fn(f32, f32) -> f32) {
-    let n = line.len();
-    for k in 0..n {
-        pre[k] = if k % window == 0 { line[k] } else { op(pre[k - 1], line[k]) };
-    }
-    for k in (0..n).rev() {
-        suf[k] = if k % window == window - 1 || k == n - 1 { line[k] } else { op(suf[k + 1], line[k]) };
-    }
-}
-
-/// [`run_rows`] down the columns, working on whole rows at a time (cache friendly).
+/// [`run_rows`] down the columns, working on whole rows at a time (cache friendly: each image row
+/// is one element of `cols` lanes).
 fn run_cols(v: &[f32], rows: usize, cols: usize, window: usize, op: fn(f32, f32) -> f32) -> Vec<f32> {
     let r = window / 2;
     let padded = rows + 2 * r;
@@ -247,31 +237,7 @@ fn run_cols(v: &[f32], rows: usize, cols: usize, window: usize, op: fn(f32, f32)
             dst.copy_from_slice(row(k - r));
         }
     }
-    let mut pre = vec![0f32; padded * cols];
-    let mut suf = vec![0f32; padded * cols];
-    for k in 0..padded {
-        if k % window == 0 {
-            pre[k * cols..(k + 1) * cols].copy_from_slice(&line[k * cols..(k + 1) * cols]);
-        } else {
-            for c in 0..cols {
-                pre[k * cols + c] = op(pre[(k - 1) * cols + c], line[k * cols + c]);
-            }
-        }
-    }
-    for k in (0..padded).rev() {
-        if k % window == window - 1 || k == padded - 1 {
-            suf[k * cols..(k + 1) * cols].copy_from_slice(&line[k * cols..(k + 1) * cols]);
-        } else {
-            for c in 0..cols {
-                suf[k * cols + c] = op(suf[(k + 1) * cols + c], line[k * cols + c]);
-            }
-        }
-    }
     let mut out = vec![0f32; v.len()];
-    for i in 0..rows {
-        for c in 0..cols {
-            out[i * cols + c] = op(suf[i * cols + c], pre[(i + 2 * r) * cols + c]);
-        }
-    }
+    VanHerk::default().run(&line, cols, window, op, &mut out);
     out
 }

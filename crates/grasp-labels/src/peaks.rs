@@ -16,6 +16,7 @@
 //! regions are flat), where step 1 leaves rounding noise to pick a pixel anywhere on the top; the
 //! centroid puts such a grasp in the middle. With a blur of sigma >= 2 px, a tolerance of 5 %
 //! keeps the top of any ridge, at any angle, at least 1 px wide, so it stays connected.
+use grasp_core::van_herk::VanHerk;
 use ndarray::ArrayView2;
 
 /// One accepted peak.
@@ -210,7 +211,7 @@ fn plateau_peak(img: &[f32], h: usize, w: usize, seed: usize, tol: f32, claimed:
 }
 
 /// Maximum over the `(2r + 1)^2` window around each pixel, clipped to the image (van Herk /
-/// Gil-Werman: three comparisons per pixel and axis, whatever `r`).
+/// Gil-Werman, [`grasp_core::van_herk`]: three comparisons per pixel and axis, whatever `r`).
 pub fn max_filter(img: &[f32], h: usize, w: usize, r: usize) -> Vec<f32> {
     if r == 0 {
         return img.to_vec();
@@ -239,38 +240,18 @@ pub fn max_filter(img: &[f32], h: usize, w: usize, r: usize) -> Vec<f32> {
 #[derive(Default)]
 struct Scratch {
     padded: Vec<f32>,
-    prefix: Vec<f32>,
-    suffix: Vec<f32>,
+    filter: VanHerk,
 }
 
 impl Scratch {
-    /// `out[x] = max(line[x - r ..= x + r])` (clipped), by block prefix and suffix maxima.
+    /// `out[x] = max(line[x - r ..= x + r])` (clipped): the line padded with `-inf`, which no
+    /// maximum takes, then the running maximum of its `2r + 1` windows.
     fn run(&mut self, line: &[f32], r: usize, out: &mut [f32]) {
         let n = line.len();
-        let win = 2 * r + 1;
-        let len = (n + 2 * r).div_ceil(win) * win;
         self.padded.clear();
-        self.padded.resize(len, f32::NEG_INFINITY);
+        self.padded.resize(n + 2 * r, f32::NEG_INFINITY);
         self.padded[r..r + n].copy_from_slice(line);
-        self.prefix.resize(len, 0.0);
-        self.suffix.resize(len, 0.0);
-        for start in (0..len).step_by(win) {
-            let block = start..start + win;
-            let mut m = f32::NEG_INFINITY;
-            for k in block.clone() {
-                m = m.max(self.padded[k]);
-                self.prefix[k] = m;
-            }
-            m = f32::NEG_INFINITY;
-            for k in block.rev() {
-                m = m.max(self.padded[k]);
-                self.suffix[k] = m;
-            }
-        }
-        // The window padded[x ..= x + 2r] spans at most two blocks.
-        for (x, o) in out.iter_mut().enumerate() {
-            *o = self.suffix[x].max(self.prefix[x + 2 * r]);
-        }
+        self.filter.run(&self.padded, 1, 2 * r + 1, f32::max, out);
     }
 }
 
