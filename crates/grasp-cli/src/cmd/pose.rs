@@ -2,11 +2,12 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use super::predict::DepthKindArg;
 use anyhow::{Context, Result};
 use grasp_train::grasps_json::{PoseReport, PoseSources};
 use robot_pose::{
     load_robot_from_camera, load_robot_from_camera_eye_in_hand, poses_for_grasps, CameraIntrinsics,
-    DepthImage, DepthKind, GripperPose, ImageGrasp, PoseConfig,
+    DepthImage, GripperPose, ImageGrasp, PoseConfig,
 };
 
 #[derive(clap::Args, Debug)]
@@ -56,12 +57,6 @@ pub struct Args {
     pub output: Option<PathBuf>,
 }
 
-#[derive(clap::ValueEnum, Clone, Copy, Debug)]
-pub enum DepthKindArg {
-    Z,
-    Range,
-}
-
 pub fn run(args: Args) -> Result<()> {
     let camera = CameraIntrinsics::from_camera_info_yaml(&args.camera_info)?;
     let robot_from_camera =
@@ -77,10 +72,7 @@ pub fn run(args: Args) -> Result<()> {
     let cfg = PoseConfig {
         pre_grasp_distance_m: args.pre_grasp_distance_m,
         depth_window_px: args.depth_window_px,
-        depth_kind: match args.depth_kind {
-            DepthKindArg::Z => DepthKind::ZDepth,
-            DepthKindArg::Range => DepthKind::Range,
-        },
+        depth_kind: args.depth_kind.kind(),
         depth_range_m: args.depth_range_m.as_deref().map(|r| [r[0], r[1]]),
     };
     let poses = poses_for_grasps(&grasps, depth.as_ref(), &camera, &robot_from_camera, &cfg)
