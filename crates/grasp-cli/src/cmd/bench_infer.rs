@@ -1,9 +1,8 @@
 //! `grasp bench-infer`: inference time per image at batch 1, and the decode time.
-use grasp_labels::{decode, decode_cos_sin, DecodeConfig};
+use grasp_labels::DecodeConfig;
 use grasp_net::bench::{bench_infer, BenchConfig};
-use grasp_net::{InferenceOptions, Layout, NetOutput, Precision};
-use ndarray::{Array2, Array3};
-use tch::Tensor;
+use grasp_net::{InferenceOptions, Layout, ModelKind, NetOutput, Precision};
+use grasp_train::predictor::OutputMaps;
 
 use super::model_info::ModelArgs;
 
@@ -49,33 +48,10 @@ pub struct Args {
     pub batch: usize,
 }
 
-fn array2(t: &Tensor) -> anyhow::Result<Array2<f32>> {
-    // [1, 1, H, W] -> H x W
-    let s = t.size();
-    let v = Vec::<f32>::try_from(&t.flatten(0, -1))?;
-    Ok(Array2::from_shape_vec((s[2] as usize, s[3] as usize), v)?)
-}
-
-fn array3(t: &Tensor) -> anyhow::Result<Array3<f32>> {
-    // [1, K, H, W] -> K x H x W
-    let s = t.size();
-    let v = Vec::<f32>::try_from(&t.flatten(0, -1))?;
-    Ok(Array3::from_shape_vec((s[1] as usize, s[2] as usize, s[3] as usize), v)?)
-}
-
-/// Full-size maps to grasps, including the copy out of libtorch.
-fn decode_full(out: &NetOutput, cfg: &DecodeConfig) -> anyhow::Result<usize> {
-    let s = out.full().map(|t| t.to_device(tch::Device::Cpu));
-    let quality = array2(&s.quality)?;
-    let width = array2(&s.width)?;
-    let grasps = match (&s.angle, &s.cos2, &s.sin2) {
-        (Some(a), _, _) => decode(quality.view(), array3(a)?.view(), width.view(), cfg),
-        (None, Some(c), Some(si)) => {
-            decode_cos_sin(quality.view(), array2(c)?.view(), array2(si)?.view(), width.view(), cfg)
-        }
-        _ => anyhow::bail!("the output has no angle maps"),
-    };
-    Ok(grasps.len())
+/// Full-size maps to grasps, including the copy out of libtorch: the decoding of `predict` and
+/// `eval` ([`OutputMaps`]), so the time is theirs.
+fn decode_full(out: &NetOutput, model: ModelKind, cfg: &DecodeConfig) -> anyhow::Result<usize> {
+    Ok(OutputMaps::new(out).decode(0, model, cfg)?.len())
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -93,8 +69,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let mut decode_cfg = DecodeConfig::new(args.size as usize);
     decode_cfg.angle_bins = net.angle_bins as usize;
-    let decode_fn =
-        |out: &NetOutput| decode_full(out, &decode_cfg).expect("decoding the network's own output maps");
+    let model = net.model;
+    let decode_fn = |out: &NetOutput| {
+        decode_full(out, model, &decode_cfg).expect("decoding the network's own output maps")
+    };
     let cfg = BenchConfig { net, size: args.size, options, warmup: args.warmup, iters: args.iters };
     let report = bench_infer(&cfg, Some(&decode_fn))?;
     if args.json {
