@@ -65,3 +65,23 @@ fn huge_crops_and_non_png_image_names_are_refused() {
     assert!(err.contains("x.jpg") && err.contains("name the file .png"), "{err}");
     assert!(!jpg.exists(), "PNG bytes were written into {}", jpg.display());
 }
+
+#[test]
+fn devices_are_read_by_the_one_parser_of_every_command() {
+    // `train`, `eval`, `predict` and `serve` (DeviceKind) and `bench-infer` (a name) share
+    // `grasp_net::parse_device_name`: `cuda:N` is a device everywhere, `gpu` nowhere.
+    let eval = ["eval", "--checkpoint", "nowhere.json", "--dataset", "synthetic", "--device"];
+    let bench = ["bench-infer", "--device"];
+    for base in [&eval[..], &bench[..]] {
+        let mut args = base.to_vec();
+        args.push("gpu");
+        let err = refused(&args);
+        assert!(err.contains("gpu") && err.contains("cpu, cuda, cuda:N"), "{args:?}: {err}");
+    }
+    if tch::Cuda::device_count() == 0 {
+        let mut args = eval.to_vec();
+        args.push("cuda:1");
+        let err = refused(&args);
+        assert!(err.contains("cuda:1") && err.contains("CUDA device(s)"), "{err}");
+    }
+}

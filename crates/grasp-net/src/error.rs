@@ -12,6 +12,9 @@ pub enum NetError {
     /// A name that is not one of the accepted values (model, precision, layout).
     #[error("unknown {what} {got:?}: expected one of {expected}")]
     UnknownName { what: &'static str, got: String, expected: &'static str },
+    /// A CUDA device that libtorch does not see (`name` as `--device` spells it).
+    #[error("device {name}: libtorch sees {available} CUDA device(s)")]
+    DeviceMissing { name: String, available: i64 },
     /// Reading a fixture or checkpoint file failed.
     #[error("{}: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },

@@ -182,26 +182,44 @@ impl InferenceModel {
     }
 }
 
-/// `cpu`, `cuda` (device 0) or `cuda:N`; CUDA only when libtorch sees a GPU.
-pub fn parse_device(s: &str) -> Result<Device, NetError> {
+/// `cpu`, `cuda` (device 0) or `cuda:N`, any case, without asking libtorch what is there: the one
+/// device parser of every command (`grasp_train::DeviceKind` and the `--device` texts), so that a
+/// saved configuration naming a GPU still reads on a machine without one.
+pub fn parse_device_name(s: &str) -> Result<Device, NetError> {
     let lower = s.to_ascii_lowercase();
-    let device = match lower.as_str() {
-        "cpu" => return Ok(Device::Cpu),
-        "cuda" => Device::Cuda(0),
+    match lower.as_str() {
+        "cpu" => Ok(Device::Cpu),
+        "cuda" => Ok(Device::Cuda(0)),
         other => match other.strip_prefix("cuda:").and_then(|i| i.parse::<usize>().ok()) {
-            Some(i) => Device::Cuda(i),
+            Some(i) => Ok(Device::Cuda(i)),
             None => {
-                return Err(NetError::UnknownName {
-                    what: "device",
-                    got: s.into(),
-                    expected: "cpu, cuda, cuda:N",
-                })
+                Err(NetError::UnknownName { what: "device", got: s.into(), expected: "cpu, cuda, cuda:N" })
             }
         },
-    };
+    }
+}
+
+/// The name [`parse_device_name`] reads back: `cpu`, `cuda` for device 0, `cuda:N`.
+pub fn device_name(device: Device) -> String {
+    match device {
+        Device::Cpu => "cpu".into(),
+        Device::Cuda(0) => "cuda".into(),
+        Device::Cuda(i) => format!("cuda:{i}"),
+        other => format!("{other:?}").to_ascii_lowercase(),
+    }
+}
+
+/// `device` when libtorch can run on it: the CPU always, a CUDA device when libtorch sees it.
+pub fn check_device(device: Device) -> Result<Device, NetError> {
     let available = tch::Cuda::device_count();
     match device {
+        Device::Cpu => Ok(device),
         Device::Cuda(i) if (i as i64) < available => Ok(device),
-        _ => Err(NetError::Config(format!("device {s}: libtorch sees {available} CUDA device(s)"))),
+        _ => Err(NetError::DeviceMissing { name: device_name(device), available }),
     }
+}
+
+/// [`parse_device_name`], then [`check_device`].
+pub fn parse_device(s: &str) -> Result<Device, NetError> {
+    check_device(parse_device_name(s)?)
 }

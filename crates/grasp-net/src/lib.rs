@@ -61,7 +61,10 @@ mod precision;
 
 pub use config::{ModelKind, NetConfig};
 pub use error::NetError;
-pub use inference::{parse_device, InferenceModel, InferenceOptions, Layout, Precision};
+pub use inference::{
+    check_device, device_name, parse_device, parse_device_name, InferenceModel, InferenceOptions, Layout,
+    Precision,
+};
 pub use loss::{multi_scale_loss, LossConfig, LossParts, ScaleTargets};
 pub use model::{GraspModel, NetOutput, ScaleOutput};
 pub use net::{build, mult_adds, param_count, try_build, try_mult_adds};

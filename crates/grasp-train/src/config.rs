@@ -1,5 +1,6 @@
 //! Everything a training run depends on, serialisable: the run's `config.json` and every
 //! checkpoint's sidecar hold one [`TrainConfig`], so a checkpoint can be rebuilt and a run resumed.
+use crate::device::DeviceKind;
 use crate::error::{Result, TrainError};
 use grasp_dataset::{AugmentConfig, CropConfig, CropMode, InputMode};
 use grasp_labels::{DecodeConfig, EncodeConfig, LabelMode};
@@ -51,7 +52,6 @@ name_enum!(
     /// How the held-apart test images are chosen (SPEC.md, "Splits").
     SplitKind { Image => "image", Object => "object" }
 );
-name_enum!(DeviceKind { Cpu => "cpu", Cuda => "cuda" });
 name_enum!(
     /// How the learning rate moves: `plateau` (ReduceLROnPlateau on the validation loss, the
     /// paper's) or `cosine` (linear warm-up, then a cosine decay to `min_lr`, set every step).
@@ -79,19 +79,6 @@ name_enum!(
     /// minutes on a 2-core CPU).
     Preset { Paper => "paper", Quick => "quick" }
 );
-
-impl DeviceKind {
-    /// The tch device; CUDA must be present when asked for.
-    pub fn device(self) -> Result<tch::Device> {
-        match self {
-            DeviceKind::Cpu => Ok(tch::Device::Cpu),
-            DeviceKind::Cuda if tch::Cuda::is_available() => Ok(tch::Device::Cuda(0)),
-            DeviceKind::Cuda => Err(TrainError::Config(
-                "--device cuda: libtorch reports no CUDA device (check `grasp doctor`)".into(),
-            )),
-        }
-    }
-}
 
 /// The synthetic scenes to generate (see `grasp_dataset::synth::SynthConfig`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

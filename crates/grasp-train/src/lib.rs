@@ -41,6 +41,7 @@ pub mod ckfiles;
 mod config;
 pub mod cv;
 pub mod data;
+mod device;
 pub mod engine;
 mod error;
 pub mod eval;
@@ -63,10 +64,11 @@ mod train;
 pub use bench::{bench_train, BenchTrainConfig, BenchTrainReport};
 pub use checkpoint::{Checkpoint, CheckpointMeta};
 pub use config::{
-    AdamConfig, DataConfig, DatasetKind, DeviceKind, Fold, LrSchedule, Preset, Selection, SplitKind,
-    SynthSpec, TrainConfig,
+    AdamConfig, DataConfig, DatasetKind, Fold, LrSchedule, Preset, Selection, SplitKind, SynthSpec,
+    TrainConfig,
 };
 pub use cv::{cross_validate, CvOutcome, FoldResult};
+pub use device::DeviceKind;
 pub use error::{Result, TrainError};
 pub use eval::{
     evaluate, evaluate_checkpoint, EvalOptions, EvalOutcome, EvalReport, EvalRequest, BEST_GUESS_THRESHOLD,
