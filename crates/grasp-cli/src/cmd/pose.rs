@@ -2,11 +2,12 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use super::predict::DepthKindArg;
 use anyhow::{Context, Result};
 use grasp_train::grasps_json::{PoseReport, PoseSources};
 use robot_pose::{
     load_robot_from_camera, load_robot_from_camera_eye_in_hand, poses_for_grasps, CameraIntrinsics,
-    DepthImage, DepthKind, GripperPose, ImageGrasp, PoseConfig,
+    DepthImage, GripperPose, ImageGrasp, PoseConfig,
 };
 
 #[derive(clap::Args, Debug)]
@@ -56,12 +57,6 @@ pub struct Args {
     pub output: Option<PathBuf>,
 }
 
-#[derive(clap::ValueEnum, Clone, Copy, Debug)]
-pub enum DepthKindArg {
-    Z,
-    Range,
-}
-
 pub fn run(args: Args) -> Result<()> {
     let camera = CameraIntrinsics::from_camera_info_yaml(&args.camera_info)?;
     let robot_from_camera =
@@ -77,10 +72,7 @@ pub fn run(args: Args) -> Result<()> {
     let cfg = PoseConfig {
         pre_grasp_distance_m: args.pre_grasp_distance_m,
         depth_window_px: args.depth_window_px,
-        depth_kind: match args.depth_kind {
-            DepthKindArg::Z => DepthKind::ZDepth,
-            DepthKindArg::Range => DepthKind::Range,
-        },
+        depth_kind: args.depth_kind.kind(),
         depth_range_m: args.depth_range_m.as_deref().map(|r| [r[0], r[1]]),
     };
     let poses = poses_for_grasps(&grasps, depth.as_ref(), &camera, &robot_from_camera, &cfg)
@@ -95,7 +87,8 @@ pub fn run(args: Args) -> Result<()> {
     };
     let json = serde_json::to_string_pretty(&PoseReport::new(sources, &grasps, &poses))?;
     if let Some(out) = &args.output {
-        write_atomically(out, json.as_bytes())?;
+        grasp_core::atomic::write_bytes(out, json.as_bytes())
+            .with_context(|| format!("{}: cannot write", out.display()))?;
     }
     let mut stdout = std::io::stdout().lock();
     let printed =
@@ -139,17 +132,5 @@ fn write_table(out: &mut impl Write, grasps: &[ImageGrasp], poses: &[GripperPose
             g.u, g.v, g.theta, p.depth_m, p.width_m
         )?;
     }
-    Ok(())
-}
-
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().with_context(|| format!("{}: not a file name", path.display()))?;
-    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
-    let mut f = std::fs::File::create(&tmp).with_context(|| format!("{}: cannot create", tmp.display()))?;
-    f.write_all(bytes)
-        .and_then(|_| f.sync_all())
-        .with_context(|| format!("{}: cannot write", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("{}: cannot write", path.display()))?;
     Ok(())
 }
