@@ -21,7 +21,7 @@ const GROW_STEPS: usize = 1;
 /// are the scene around the table: Cornell's back board and the floor past the table's edge,
 /// Jacquard's rendering corners, not an object placed in front of the camera; specks are kept, as
 /// a flashlight lying flat shows as little more). The rest grow by
-/// [`GROW_STEPS`] pixel into the pixels at least half that high (hysteresis: the thin, low edges
+/// `GROW_STEPS` pixel into the pixels at least half that high (hysteresis: the thin, low edges
 /// of Jacquard's rendered objects join them; more steps follow stereo depth's fattened edges onto
 /// the table).
 pub fn object_mask_from_depth(depth: &Array2<f32>) -> Array2<bool> {
