@@ -105,22 +105,14 @@ pub fn infer_against_pytorch(cfg: &AgainstConfig) -> Result<AgainstReport> {
         report.mult_adds.insert(ours_name(model).into(), grasp_net::try_mult_adds(&net, cfg.size as i64)?);
         models.push((model, InferenceModel::with_options(&vs, &net, cfg.options)?));
     }
-    let mut torch = PytorchSide::start(PassKind::Infer, cfg.size, cfg.batch, cfg.threads, 32, inputs)?;
-    report.torch.clone_from(&torch.info.torch);
-    report.parameters.insert("pytorch_grconvnet".into(), torch.info.parameters);
-    let torch = std::cell::RefCell::new(&mut torch);
-    let mut sides: Vec<Pass<'_>> = models
+    let torch = std::cell::RefCell::new(start_pytorch(&mut report, cfg, inputs)?);
+    let sides: Vec<Pass<'_>> = models
         .iter()
         .map(|(m, model)| -> Pass<'_> {
             (ours_name(*m).into(), Box::new(|| Ok(timed(|| drop(model.forward(&x))))))
         })
         .collect();
-    for layout in PYTORCH_LAYOUTS {
-        let torch = &torch;
-        sides.push((torch_name(layout).into(), Box::new(move || torch.borrow_mut().pass(layout))));
-    }
-    let ms = interleave(&mut sides, cfg.warmup, cfg.rounds)?;
-    drop(sides);
+    let ms = interleave_with_pytorch(sides, &torch, cfg)?;
     // PyTorch runs the same GR-ConvNet3: the same multiply-adds as ours.
     let macs = report.mult_adds.clone();
     finish(&mut report, &ms, |name| {
@@ -159,11 +151,8 @@ pub fn train_against_pytorch(cfg: &AgainstConfig) -> Result<AgainstReport> {
         report.mult_adds.insert(ours_name(model).into(), grasp_net::try_mult_adds(&tc.net, cfg.size as i64)?);
         engines.push((model, std::cell::RefCell::new(engine), x, y));
     }
-    let mut torch = PytorchSide::start(PassKind::Train, cfg.size, cfg.batch, cfg.threads, 32, 4)?;
-    report.torch.clone_from(&torch.info.torch);
-    report.parameters.insert("pytorch_grconvnet".into(), torch.info.parameters);
-    let torch = std::cell::RefCell::new(&mut torch);
-    let mut sides: Vec<Pass<'_>> = engines
+    let torch = std::cell::RefCell::new(start_pytorch(&mut report, cfg, 4)?);
+    let sides: Vec<Pass<'_>> = engines
         .iter()
         .map(|(m, engine, x, y)| -> Pass<'_> {
             (
@@ -176,12 +165,7 @@ pub fn train_against_pytorch(cfg: &AgainstConfig) -> Result<AgainstReport> {
             )
         })
         .collect();
-    for layout in PYTORCH_LAYOUTS {
-        let torch = &torch;
-        sides.push((torch_name(layout).into(), Box::new(move || torch.borrow_mut().pass(layout))));
-    }
-    let ms = interleave(&mut sides, cfg.warmup, cfg.rounds)?;
-    drop(sides);
+    let ms = interleave_with_pytorch(sides, &torch, cfg)?;
     finish(&mut report, &ms, |_| None);
     let (paper, grc) = (report.mult_adds[OURS_PAPER] as f64, report.mult_adds[OURS_GRCONVNET] as f64);
     report.ratios = [
@@ -194,6 +178,27 @@ pub fn train_against_pytorch(cfg: &AgainstConfig) -> Result<AgainstReport> {
     .flatten()
     .collect();
     Ok(report)
+}
+
+/// Starts PyTorch's GR-ConvNet3 (channel size 32, as ours) for `report`'s kind of pass and
+/// records its version and parameter count in the report.
+fn start_pytorch(report: &mut AgainstReport, cfg: &AgainstConfig, inputs: i64) -> Result<PytorchSide> {
+    let torch = PytorchSide::start(report.pass, cfg.size, cfg.batch, cfg.threads, 32, inputs)?;
+    report.torch.clone_from(&torch.info.torch);
+    report.parameters.insert("pytorch_grconvnet".into(), torch.info.parameters);
+    Ok(torch)
+}
+
+/// Our `sides`, then PyTorch in each layout, interleaved round by round.
+fn interleave_with_pytorch<'a>(
+    mut sides: Vec<Pass<'a>>,
+    torch: &'a std::cell::RefCell<PytorchSide>,
+    cfg: &AgainstConfig,
+) -> Result<BTreeMap<String, Vec<f64>>> {
+    for layout in PYTORCH_LAYOUTS {
+        sides.push((torch_name(layout).into(), Box::new(move || torch.borrow_mut().pass(layout))));
+    }
+    interleave(&mut sides, cfg.warmup, cfg.rounds)
 }
 
 fn empty_report(cfg: &AgainstConfig, pass: PassKind) -> AgainstReport {
