@@ -111,7 +111,7 @@ impl AugmentConfig {
     }
 }
 
-/// A random crop of `crop.size` around the centre that `crop.mode` picks.
+/// A random crop of `crop.size_px` around the centre that `crop.mode` picks.
 pub fn augmented_crop(
     sample: &Sample,
     crop: &CropConfig,
@@ -145,5 +145,5 @@ pub fn augmented_crop_with_mask(
     let c = raw_centre(sample, crop.mode, mask);
     let centre =
         Point::new(clamp_axis(c.x + dx, window, sample.cols()), clamp_axis(c.y + dy, window, sample.rows()));
-    apply_crop(sample, mask, crop.size, window_map(crop.size, window, centre, angle, hflip))
+    apply_crop(sample, mask, crop.size_px, window_map(crop.size_px, window, centre, angle, hflip))
 }

@@ -35,10 +35,11 @@ impl std::str::FromStr for CropMode {
 
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CropConfig {
-    /// Output side S in pixels.
-    pub size: usize,
+    /// Output side S in pixels (`size` in sidecars written before stop 14).
+    #[serde(alias = "size")]
+    pub size_px: usize,
     pub mode: CropMode,
-    /// Side of the square window in original pixels, resampled to `size`. `None`: `size` (1:1,
+    /// Side of the square window in original pixels, resampled to `size_px`. `None`: `size_px` (1:1,
     /// the Cornell anchors). Jacquard's anchors resize the whole 1024 px image: see
     /// [`CropConfig::for_format`].
     pub window_px: Option<f64>,
@@ -46,7 +47,7 @@ pub struct CropConfig {
 
 impl Default for CropConfig {
     fn default() -> Self {
-        Self { size: 224, mode: CropMode::ImageCentre, window_px: None }
+        Self { size_px: 224, mode: CropMode::ImageCentre, window_px: None }
     }
 }
 
@@ -58,10 +59,10 @@ impl CropConfig {
     /// Refuses sizes that cannot be meant: a side of 0 or above [`MAX_CROP_SIZE_PX`], a window
     /// that is not a positive number of pixels (at most 16 times the largest crop).
     pub fn validate(&self) -> Result<(), crate::DatasetError> {
-        if self.size == 0 || self.size > MAX_CROP_SIZE_PX {
+        if self.size_px == 0 || self.size_px > MAX_CROP_SIZE_PX {
             return Err(crate::DatasetError::InvalidArgument(format!(
                 "crop size {} px is out of range: expected 1 to {MAX_CROP_SIZE_PX}",
-                self.size
+                self.size_px
             )));
         }
         if let Some(w) = self.window_px {
@@ -82,11 +83,11 @@ impl CropConfig {
             crate::DatasetFormat::Cornell => None,
             crate::DatasetFormat::Jacquard => Some(1024.0),
         };
-        Self { size, mode: CropMode::ImageCentre, window_px }
+        Self { size_px: size, mode: CropMode::ImageCentre, window_px }
     }
 
     pub fn window(&self) -> f64 {
-        self.window_px.unwrap_or(self.size as f64)
+        self.window_px.unwrap_or(self.size_px as f64)
     }
 }
 
@@ -225,10 +226,25 @@ pub fn test_crop_with_mask(sample: &Sample, mask: &Array2<bool>, cfg: &CropConfi
     let c = raw_centre(sample, cfg.mode, mask);
     let mut cx = clamp_axis(c.x, window, sample.cols());
     let mut cy = clamp_axis(c.y, window, sample.rows());
-    if (window - cfg.size as f64).abs() < 1e-9 {
-        let half = (cfg.size as f64 - 1.0) / 2.0;
+    if (window - cfg.size_px as f64).abs() < 1e-9 {
+        let half = (cfg.size_px as f64 - 1.0) / 2.0;
         cx = (cx - half).round() + half;
         cy = (cy - half).round() + half;
     }
-    apply_crop(sample, mask, cfg.size, window_map(cfg.size, window, Point::new(cx, cy), 0.0, false))
+    apply_crop(sample, mask, cfg.size_px, window_map(cfg.size_px, window, Point::new(cx, cy), 0.0, false))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sidecars_of_either_name_for_the_side_read_the_same() {
+        let old = r#"{"size":112,"mode":"ImageCentre","window_px":224.0}"#;
+        let cfg: CropConfig = serde_json::from_str(old).unwrap();
+        assert_eq!(cfg, CropConfig { size_px: 112, mode: CropMode::ImageCentre, window_px: Some(224.0) });
+        let written = serde_json::to_string(&cfg).unwrap();
+        assert!(written.contains("\"size_px\":112"), "{written}");
+        assert_eq!(serde_json::from_str::<CropConfig>(&written).unwrap(), cfg);
+    }
 }

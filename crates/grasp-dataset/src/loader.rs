@@ -200,7 +200,7 @@ pub fn training_loader(
             Some(a) => augmented_crop_with_mask(&c.sample, &c.mask, &crop, a, rng),
             None => test_crop_with_mask(&c.sample, &c.mask, &crop),
         };
-        let mut input = Array3::<f32>::zeros((mode.channels(), crop.size, crop.size));
+        let mut input = Array3::<f32>::zeros((mode.channels(), crop.size_px, crop.size_px));
         write_input(&sample, mode, input.view_mut());
         TrainItem { input, sample }
     })

@@ -29,7 +29,7 @@ fn rect_close(a: &GraspRect, b: &GraspRect) -> bool {
 #[test]
 fn test_crop_at_one_to_one_copies_pixels() {
     let s = scene(0);
-    let cfg = CropConfig { size: 100, ..CropConfig::default() };
+    let cfg = CropConfig { size_px: 100, ..CropConfig::default() };
     let c = test_crop(&s, &cfg);
     // 320 x 240 image: the centred 100 px window starts at column 110, row 70.
     for i in 0..100 {
@@ -48,17 +48,17 @@ fn test_crop_at_one_to_one_copies_pixels() {
 #[test]
 fn test_crop_modes() {
     let s = scene(3);
-    let label = test_crop(&s, &CropConfig { mode: CropMode::LabelCentred, size: 64, window_px: None });
+    let label = test_crop(&s, &CropConfig { mode: CropMode::LabelCentred, size_px: 64, window_px: None });
     let pts: Vec<Point> = s.positives.iter().flat_map(|r| r.corners()).collect();
     let mx = pts.iter().map(|p| p.x).sum::<f64>() / pts.len() as f64;
     let centre = label.transform.to_original(Point::new(31.5, 31.5));
     assert!((centre.x - mx).abs() <= 0.5 + 1e-9, "{} vs {mx}", centre.x);
-    let obj = test_crop(&s, &CropConfig { mode: CropMode::ObjectFromDepth, size: 64, window_px: None });
+    let obj = test_crop(&s, &CropConfig { mode: CropMode::ObjectFromDepth, size_px: 64, window_px: None });
     let oc = obj.transform.to_original(Point::new(31.5, 31.5));
     let want = object_centre(&s.object_mask()).unwrap();
     assert!((oc.x - want.x).abs() <= 0.5 + 1e-9 && (oc.y - want.y).abs() <= 0.5 + 1e-9);
     // A window bigger than the image is resampled to the output size.
-    let whole = test_crop(&s, &CropConfig { size: 80, window_px: Some(240.0), ..CropConfig::default() });
+    let whole = test_crop(&s, &CropConfig { size_px: 80, window_px: Some(240.0), ..CropConfig::default() });
     assert!((whole.transform.scale() - 3.0).abs() < 1e-12);
     assert_eq!(whole.rgb.dim(), (80, 80, 3));
 }
@@ -66,7 +66,7 @@ fn test_crop_modes() {
 #[test]
 fn flips_and_quarter_turns_permute_pixels() {
     let s = scene(1);
-    let crop = CropConfig { size: 96, ..CropConfig::default() };
+    let crop = CropConfig { size_px: 96, ..CropConfig::default() };
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let plain = augmented_crop(&s, &crop, &AugmentConfig::none(), &mut rng);
     let flip = AugmentConfig { hflip_prob: 1.0, ..AugmentConfig::none() };
@@ -99,7 +99,7 @@ proptest! {
     #[test]
     fn rect_centres_stay_on_the_object(scene_index in 0usize..6, seed in any::<u64>(), size in prop_oneof![Just(224usize), Just(96)]) {
         let s = full_scene(scene_index);
-        let crop = CropConfig { size, mode: CropMode::ObjectFromDepth, window_px: None };
+        let crop = CropConfig { size_px: size, mode: CropMode::ObjectFromDepth, window_px: None };
         let aug = AugmentConfig::strong();
         let c = augmented_crop(s, &crop, &aug, &mut ChaCha8Rng::seed_from_u64(seed));
         let mut on = 0;
@@ -188,7 +188,7 @@ fn rectangle_angles_turn_with_the_image_content() {
     let mut checked = 0;
     for i in 0..12 {
         let s = render_scene(&cfg, i).unwrap().to_sample();
-        let crop = CropConfig { size: 224, ..CropConfig::default() };
+        let crop = CropConfig { size_px: 224, ..CropConfig::default() };
         let mask = s.mask.clone().expect("synthetic scenes have masks");
         let plain = test_crop_with_mask(&s, &mask, &crop);
         let Some(before) = mask_axis(&plain.mask) else { continue };

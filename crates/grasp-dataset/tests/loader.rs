@@ -13,7 +13,7 @@ fn loader(ds: Arc<CachedDataset>, workers: usize, drop_last: bool) -> Loader<Tra
         ds,
         (0..10).collect(),
         cfg,
-        CropConfig { size: 64, ..Default::default() },
+        CropConfig { size_px: 64, ..Default::default() },
         Some(AugmentConfig::strong()),
         InputMode::Rgbd,
     )

@@ -97,7 +97,7 @@ impl GraspService {
             "checkpoint": self.sidecar,
             "model": p.net.model.name(),
             "input": p.input.name(),
-            "crop_size_px": p.crop.size,
+            "crop_size_px": p.crop.size_px,
             "top_n": self.cfg.top_n,
             "camera_info": self.cfg.camera_info.display().to_string(),
             "robot_from_camera": self.cfg.robot_from_camera.display().to_string(),

@@ -329,7 +329,7 @@ impl TrainConfig {
     /// The crop of training (then augmented) and of testing: the same window, so that objects
     /// look the same size to the network in both.
     pub fn crop_config(&self) -> CropConfig {
-        CropConfig { size: self.size, mode: self.test_crop, window_px: self.window_px }
+        CropConfig { size_px: self.size, mode: self.test_crop, window_px: self.window_px }
     }
 
     pub fn encode_config(&self) -> EncodeConfig {

@@ -282,7 +282,7 @@ impl ItemMaker {
         } else {
             test_crop_with_mask(&c.sample, &c.mask, &crop)
         };
-        let mut input = Array3::<f32>::zeros((self.cfg.input.channels(), crop.size, crop.size));
+        let mut input = Array3::<f32>::zeros((self.cfg.input.channels(), crop.size_px, crop.size_px));
         write_input(&cropped, self.cfg.input, input.view_mut());
         let enc = self.cfg.encode_config();
         let targets = match (self.with_targets, self.cfg.net.model) {

@@ -78,7 +78,7 @@ pub fn evaluate(
 ) -> Result<EvalOutcome> {
     let mut cfg = maker_cfg.clone();
     cfg.workers = opts.workers;
-    cfg.size = predictor.crop.size;
+    cfg.size = predictor.crop.size_px;
     cfg.window_px = predictor.crop.window_px;
     cfg.test_crop = predictor.crop.mode;
     let maker = ItemMaker { cfg, augment: false, for_eval: true, with_targets: false };

@@ -68,7 +68,7 @@ pub fn export(checkpoint: &Path, out: &Path) -> Result<ExportInfo> {
     let ckpt = Checkpoint::open(checkpoint)?;
     let model = inference_model(&ckpt)?;
     let meta = &ckpt.meta;
-    let shape = [1, meta.net.input_channels, meta.crop.size as i64, meta.crop.size as i64];
+    let shape = [1, meta.net.input_channels, meta.crop.size_px as i64, meta.crop.size_px as i64];
     let example = Tensor::zeros(shape, (Kind::Float, Device::Cpu));
     let names = output_channels(&model.forward(&example));
     let mut closure = |inputs: &[Tensor]| vec![full_scale_stack(&model.forward(&inputs[0]))];

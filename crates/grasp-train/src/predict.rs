@@ -71,7 +71,9 @@ pub struct PredictOutput {
     pub image_rows: usize,
     pub crop_size_px: usize,
     pub crop_window_px: f64,
-    pub ms: f64,
+    /// Wall time of the prediction (crop, network, decoding); the schema-1 key is `ms`.
+    #[serde(rename = "ms")]
+    pub wall_ms: f64,
     pub grasps: Vec<PredictedGrasp>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub overlay: Option<String>,
@@ -175,7 +177,7 @@ pub fn predict_input(
 ) -> Result<(PredictOutput, SamplePrediction)> {
     let t = Instant::now();
     let pred = predictor.predict_sample(&input.sample)?;
-    let ms = 1e3 * t.elapsed().as_secs_f64();
+    let wall_ms = 1e3 * t.elapsed().as_secs_f64();
     let mut grasps: Vec<PredictedGrasp> =
         pred.grasps.iter().enumerate().map(|(i, g)| describe(i + 1, &g.rect, g.quality)).collect();
     if let Some(f) = frame {
@@ -203,9 +205,9 @@ pub fn predict_input(
         checkpoint: sources.checkpoint,
         image_cols: input.sample.cols(),
         image_rows: input.sample.rows(),
-        crop_size_px: predictor.crop.size,
+        crop_size_px: predictor.crop.size_px,
         crop_window_px: predictor.crop.window(),
-        ms,
+        wall_ms,
         grasps,
         overlay: None,
     };

@@ -105,13 +105,13 @@ impl Predictor {
     /// (unless the checkpoint was trained with the label-centred crop and says so).
     pub fn predict_sample(&self, sample: &Sample) -> Result<SamplePrediction> {
         let cropped = test_crop(sample, &self.crop);
-        let mut input = Array3::<f32>::zeros((self.input.channels(), self.crop.size, self.crop.size));
+        let mut input = Array3::<f32>::zeros((self.input.channels(), self.crop.size_px, self.crop.size_px));
         write_input(&cropped, self.input, input.view_mut());
         let x = tch::Tensor::from_slice(input.as_slice().expect("a fresh array is contiguous")).view([
             1,
             self.input.channels() as i64,
-            self.crop.size as i64,
-            self.crop.size as i64,
+            self.crop.size_px as i64,
+            self.crop.size_px as i64,
         ]);
         let maps = self.output_maps(&x)?;
         let grasps = to_original(&maps.decode(0, self.net.model, &self.decode)?, &cropped.transform);
@@ -131,7 +131,7 @@ pub fn check_settings(
     let bad = |m: String| Err(crate::error::TrainError::Config(m));
     net.validate()?;
     crop.validate()?;
-    net.check_input_size(crop.size as i64)?;
+    net.check_input_size(crop.size_px as i64)?;
     if net.input_channels != input.channels() as i64 {
         return bad(format!(
             "the network takes {} input channels but input mode {input} gives {}",
@@ -235,7 +235,7 @@ mod tests {
         let mut net = NetConfig::paper(4);
         net.base_channels = 8;
         let _model = grasp_net::try_build(&vs.root(), &net)?;
-        let crop = CropConfig { size, ..CropConfig::default() };
+        let crop = CropConfig { size_px: size, ..CropConfig::default() };
         let decode = DecodeConfig { angle_bins: bins, ..DecodeConfig::new(size) };
         Predictor::new(&vs, &net, crop, input, decode, Device::Cpu, Precision::Fp32)
     }

@@ -85,7 +85,7 @@ pub fn run(a: Args) -> Result<()> {
         out.rgb,
         out.image_cols,
         out.image_rows,
-        out.ms
+        out.wall_ms
     );
     for g in &out.grasps {
         print!(
