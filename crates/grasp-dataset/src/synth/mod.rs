@@ -5,6 +5,7 @@
 mod geom;
 mod render;
 mod scene;
+mod shapes;
 
 pub use render::Camera;
 pub use scene::{ObjectKind, MAX_OPENING_M};

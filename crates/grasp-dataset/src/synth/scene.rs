@@ -1,10 +1,10 @@
 //! Random table-top scenes: a slightly tilted table and 1 to 4 objects of several shapes resting
-//! on it, each with its ground-truth grasps computed from the geometry (antipodal across the
-//! narrow side, at several positions along the object, several jaw sizes, every angle for round
-//! objects) and a few negatives (along the long side, too narrow, beside the object).
-use super::geom::{Prim, Shape, V3};
+//! on it, each with its ground-truth grasps computed from the geometry ([`super::shapes`]: the
+//! object frame) and a few negatives, here placed, turned and coloured on the table.
+use super::geom::{Prim, V3};
+use super::shapes::{design, Design, LocalGrasp};
 use rand::Rng;
-use std::f64::consts::{FRAC_PI_2, PI};
+use std::f64::consts::PI;
 
 /// Widest opening the annotations allow (Cornell's rectangles reach about 15 cm).
 pub const MAX_OPENING_M: f64 = 0.15;
@@ -66,18 +66,6 @@ impl ObjectKind {
         [Self::Box, Self::LyingCylinder, Self::StandingCylinder, Self::Ellipsoid, Self::LShape, Self::Tool];
 }
 
-/// A grasp in the object frame: centre `(x, y)` on the table at the height `h` of the visible top,
-/// opening direction `phi` (radians in the table plane), opening and jaw size in metres.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LocalGrasp {
-    pub x: f64,
-    pub y: f64,
-    pub h: f64,
-    pub phi: f64,
-    pub open_m: f64,
-    pub jaw_m: f64,
-}
-
 /// A grasp in the camera frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WorldGrasp {
@@ -87,18 +75,6 @@ pub struct WorldGrasp {
     pub open_m: f64,
     pub jaw_m: f64,
 }
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct LocalPrim {
-    centre: [f64; 3],
-    /// Local axes of the primitive in object coordinates (x, y, up).
-    axes: [[f64; 3]; 3],
-    shape: Shape,
-}
-
-const IDENTITY: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-/// A cylinder lying along the object's x axis (the primitive's z is its axis).
-const ALONG_X: [[f64; 3]; 3] = [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]];
 
 #[derive(Debug, Clone)]
 pub struct SceneObject {
@@ -110,204 +86,6 @@ pub struct SceneObject {
     /// Placement on the table (table coordinates, metres) and the footprint radius.
     pub table_uv: (f64, f64),
     pub footprint_m: f64,
-}
-
-struct Design {
-    prims: Vec<LocalPrim>,
-    grasps: Vec<LocalGrasp>,
-    negatives: Vec<LocalGrasp>,
-    footprint_m: f64,
-}
-
-/// Evenly spread positions in `[lo, hi]`, about one per `spacing`, at most `max`.
-fn positions(lo: f64, hi: f64, spacing: f64, max: usize) -> Vec<f64> {
-    if hi <= lo {
-        return vec![(lo + hi) / 2.0];
-    }
-    let n = (((hi - lo) / spacing).floor() as usize + 1).clamp(1, max);
-    if n == 1 {
-        return vec![(lo + hi) / 2.0];
-    }
-    (0..n).map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64).collect()
-}
-
-struct Annotator {
-    jaws: [f64; 3],
-    clear: f64,
-}
-
-impl Annotator {
-    fn random(rng: &mut impl Rng) -> Self {
-        // Matched to the shared Cornell labels (`grasp scene-stats`, docs/training.md): jaws of
-        // 14-34 px (5-95 %, median 22 px, about 4.5 cm at 1.14 m), and 0.5-2 cm left beside
-        // the object. The first generator's 1.5-6 cm jaws gave a median of 14 px.
-        let j0 = rng.random_range(0.035..0.055);
-        Self { jaws: [0.75 * j0, j0, 1.25 * j0], clear: rng.random_range(0.005..0.02) }
-    }
-
-    fn margin(&self) -> f64 {
-        self.jaws[2] / 2.0
-    }
-
-    /// One grasp per jaw size, opening `width + 2 clear` (skipped above the gripper's reach).
-    fn add(&self, out: &mut Vec<LocalGrasp>, x: f64, y: f64, h: f64, phi: f64, width: f64) {
-        let open_m = width + 2.0 * self.clear;
-        if open_m > MAX_OPENING_M {
-            return;
-        }
-        for &jaw_m in &self.jaws {
-            out.push(LocalGrasp { x, y, h, phi, open_m, jaw_m });
-        }
-    }
-
-    fn negative(&self, x: f64, y: f64, h: f64, phi: f64, open_m: f64) -> LocalGrasp {
-        LocalGrasp { x, y, h, phi, open_m, jaw_m: self.jaws[1] }
-    }
-}
-
-fn design(kind: ObjectKind, rng: &mut impl Rng) -> Design {
-    let a = Annotator::random(rng);
-    let m = a.margin();
-    let mut grasps = Vec::new();
-    let mut negatives = Vec::new();
-    let spacing = 0.018;
-    match kind {
-        ObjectKind::Box => {
-            let l: f64 = rng.random_range(0.06..0.22);
-            let w = rng.random_range(0.02..l.min(0.09));
-            let h = rng.random_range(0.012..0.07);
-            for x in positions(-l / 2.0 + m, l / 2.0 - m, spacing, 6) {
-                a.add(&mut grasps, x, 0.0, h, FRAC_PI_2, w);
-            }
-            if l + 2.0 * a.clear <= MAX_OPENING_M {
-                for y in positions(-w / 2.0 + m, w / 2.0 - m, spacing, 3) {
-                    a.add(&mut grasps, 0.0, y, h, 0.0, l);
-                }
-            } else {
-                negatives.push(a.negative(0.0, 0.0, h, 0.0, 0.6 * l));
-            }
-            negatives.push(a.negative(0.0, 0.0, h, FRAC_PI_2, 0.5 * w));
-            let prims = vec![LocalPrim {
-                centre: [0.0, 0.0, h / 2.0],
-                axes: IDENTITY,
-                shape: Shape::Cuboid([l / 2.0, w / 2.0, h / 2.0]),
-            }];
-            Design { prims, grasps, negatives, footprint_m: l.hypot(w) / 2.0 }
-        }
-        ObjectKind::LyingCylinder => {
-            let r = rng.random_range(0.015..0.045);
-            let l = rng.random_range(0.08..0.22);
-            for x in positions(-l / 2.0 + m, l / 2.0 - m, spacing, 6) {
-                a.add(&mut grasps, x, 0.0, 2.0 * r, FRAC_PI_2, 2.0 * r);
-            }
-            negatives.push(a.negative(0.0, 0.0, 2.0 * r, 0.0, 0.6 * l));
-            negatives.push(a.negative(0.0, 0.0, 2.0 * r, FRAC_PI_2, r));
-            let prims = vec![LocalPrim {
-                centre: [0.0, 0.0, r],
-                axes: ALONG_X,
-                shape: Shape::Cylinder { radius: r, half_len: l / 2.0 },
-            }];
-            Design { prims, grasps, negatives, footprint_m: l.hypot(2.0 * r) / 2.0 }
-        }
-        ObjectKind::StandingCylinder => {
-            let r = rng.random_range(0.025..0.055);
-            let h = rng.random_range(0.03..0.12);
-            for k in 0..12 {
-                a.add(&mut grasps, 0.0, 0.0, h, k as f64 * PI / 12.0, 2.0 * r);
-            }
-            negatives.push(a.negative(0.0, 0.0, h, rng.random_range(0.0..PI), r));
-            let prims = vec![LocalPrim {
-                centre: [0.0, 0.0, h / 2.0],
-                axes: IDENTITY,
-                shape: Shape::Cylinder { radius: r, half_len: h / 2.0 },
-            }];
-            Design { prims, grasps, negatives, footprint_m: r }
-        }
-        ObjectKind::Ellipsoid => {
-            let ra: f64 = rng.random_range(0.035..0.1);
-            let rb: f64 = rng.random_range(0.018..ra.min(0.05));
-            let rc = rng.random_range(0.015..rb.min(0.035));
-            if ra / rb < 1.2 {
-                for k in 0..12 {
-                    let phi = k as f64 * PI / 12.0;
-                    let radius = ra * rb / ((rb * phi.cos()).powi(2) + (ra * phi.sin()).powi(2)).sqrt();
-                    a.add(&mut grasps, 0.0, 0.0, 2.0 * rc, phi, 2.0 * radius);
-                }
-            } else {
-                for x in positions(-0.6 * ra, 0.6 * ra, spacing, 5) {
-                    let k = (1.0 - (x / ra).powi(2)).max(0.0).sqrt();
-                    a.add(&mut grasps, x, 0.0, rc + rc * k, FRAC_PI_2, 2.0 * rb * k);
-                }
-                negatives.push(a.negative(0.0, 0.0, 2.0 * rc, 0.0, 1.2 * ra));
-            }
-            negatives.push(a.negative(0.0, 0.0, 2.0 * rc, FRAC_PI_2, rb));
-            let prims = vec![LocalPrim {
-                centre: [0.0, 0.0, rc],
-                axes: IDENTITY,
-                shape: Shape::Ellipsoid([ra, rb, rc]),
-            }];
-            Design { prims, grasps, negatives, footprint_m: ra }
-        }
-        ObjectKind::LShape => {
-            let l1 = rng.random_range(0.09..0.18);
-            let l2 = rng.random_range(0.07..0.14);
-            let w = rng.random_range(0.02..0.04);
-            let h = rng.random_range(0.012..0.035);
-            // Corner at the origin: arm A covers x in [0, l1], y in [0, w]; arm B x in [0, w],
-            // y in [0, l2]. Shift so the area centroid sits at the object origin.
-            let (area_a, area_b) = (l1 * w, (l2 - w) * w);
-            let cx = (area_a * l1 / 2.0 + area_b * w / 2.0) / (area_a + area_b);
-            let cy = (area_a * w / 2.0 + area_b * (w + l2) / 2.0) / (area_a + area_b);
-            let keep_clear = w + m + a.clear + 0.004;
-            for x in positions(keep_clear, l1 - m, spacing, 4) {
-                a.add(&mut grasps, x - cx, w / 2.0 - cy, h, FRAC_PI_2, w);
-            }
-            for y in positions(keep_clear, l2 - m, spacing, 4) {
-                a.add(&mut grasps, w / 2.0 - cx, y - cy, h, 0.0, w);
-            }
-            negatives.push(a.negative(w / 2.0 - cx, w / 2.0 - cy, h, PI / 4.0, w));
-            let prims = vec![
-                LocalPrim {
-                    centre: [l1 / 2.0 - cx, w / 2.0 - cy, h / 2.0],
-                    axes: IDENTITY,
-                    shape: Shape::Cuboid([l1 / 2.0, w / 2.0, h / 2.0]),
-                },
-                LocalPrim {
-                    centre: [w / 2.0 - cx, l2 / 2.0 - cy, h / 2.0],
-                    axes: IDENTITY,
-                    shape: Shape::Cuboid([w / 2.0, l2 / 2.0, h / 2.0]),
-                },
-            ];
-            Design { prims, grasps, negatives, footprint_m: (l1.max(l2)) * 0.8 }
-        }
-        ObjectKind::Tool => {
-            // A thin handle (cylinder along x from 0 to lh) and a head (box) at its end.
-            let rh = rng.random_range(0.006..0.012);
-            let lh = rng.random_range(0.11..0.2);
-            let hx = rng.random_range(0.02..0.04);
-            let hy = rng.random_range(0.03..0.09);
-            let hz = rng.random_range(0.012..0.03);
-            let shift = (lh + hx) / 2.0;
-            for x in positions(m, lh - m - a.clear - 0.004, spacing, 6) {
-                a.add(&mut grasps, x - shift, 0.0, 2.0 * rh, FRAC_PI_2, 2.0 * rh);
-            }
-            a.add(&mut grasps, lh + hx / 2.0 - shift, 0.0, hz, FRAC_PI_2, hy);
-            negatives.push(a.negative(lh / 2.0 - shift, 0.0, 2.0 * rh, 0.0, 0.5 * lh));
-            let prims = vec![
-                LocalPrim {
-                    centre: [lh / 2.0 - shift, 0.0, rh],
-                    axes: ALONG_X,
-                    shape: Shape::Cylinder { radius: rh, half_len: lh / 2.0 },
-                },
-                LocalPrim {
-                    centre: [lh + hx / 2.0 - shift, 0.0, hz / 2.0],
-                    axes: IDENTITY,
-                    shape: Shape::Cuboid([hx / 2.0, hy / 2.0, hz / 2.0]),
-                },
-            ];
-            Design { prims, grasps, negatives, footprint_m: ((lh + hx) / 2.0).hypot(hy / 2.0) }
-        }
-    }
 }
 
 /// A saturated or neutral object colour that stands out from `table` (linear RGB in [0, 1]).
