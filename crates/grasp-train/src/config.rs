@@ -321,6 +321,16 @@ impl TrainConfig {
         }
     }
 
+    /// Sets the network family and the quality labels it learns from: GR-ConvNet's are binary
+    /// (GG-CNN's, its published training targets); the paper net keeps the labels already set.
+    /// The one home of that rule for `train --model`, `reproduce` and `import-grconvnet`.
+    pub fn set_model_and_labels(&mut self, model: ModelKind) {
+        self.set_model(model);
+        if model == ModelKind::GrConvNet {
+            self.labels = LabelMode::Binary;
+        }
+    }
+
     pub fn set_input(&mut self, input: InputMode) {
         self.input = input;
         self.net.input_channels = input.channels() as i64;

@@ -22,7 +22,6 @@ use crate::config::{DatasetKind, TrainConfig};
 use crate::error::{Result, TrainError};
 use crate::schedule::Plateau;
 use grasp_dataset::InputMode;
-use grasp_labels::LabelMode;
 use grasp_net::ModelKind;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -206,9 +205,8 @@ pub fn imported_config(out: &Path, channel_size: i64, input: InputMode) -> Train
     let mut cfg = TrainConfig::paper(DatasetKind::Cornell);
     cfg.out = out.to_path_buf();
     cfg.set_input(input);
-    cfg.set_model(ModelKind::GrConvNet);
+    cfg.set_model_and_labels(ModelKind::GrConvNet);
     cfg.net.base_channels = channel_size;
-    cfg.labels = LabelMode::Binary;
     cfg
 }
 

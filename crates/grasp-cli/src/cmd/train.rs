@@ -170,10 +170,8 @@ pub fn config_from_args(a: &Args) -> Result<TrainConfig> {
         c.set_input(i);
     }
     if let Some(m) = a.model {
-        c.set_model(m);
-        if m == ModelKind::GrConvNet && a.labels.is_none() {
-            c.labels = LabelMode::Binary;
-        }
+        // `--labels` below overrides the model's own labels.
+        c.set_model_and_labels(m);
     }
     if let Some(l) = a.labels {
         c.labels = l;

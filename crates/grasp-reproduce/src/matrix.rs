@@ -1,15 +1,38 @@
 //! What `reproduce` trains: every variant on every data set with every seed, and the budgets.
+use crate::ReproduceError;
 use grasp_labels::LabelMode;
 use grasp_net::ModelKind;
 use grasp_train::{DatasetKind, EvalReport, SplitKind, TrainConfig};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+/// How long each run trains: `quick` for a 2-core CPU, `full` the paper's schedule for a GPU.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Budget {
     Quick,
     Full,
+}
+
+impl Budget {
+    pub const ALL: [Budget; 2] = [Budget::Quick, Budget::Full];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Budget::Quick => "quick",
+            Budget::Full => "full",
+        }
+    }
+}
+
+impl std::str::FromStr for Budget {
+    type Err = ReproduceError;
+    fn from_str(s: &str) -> Result<Self, ReproduceError> {
+        Budget::ALL
+            .into_iter()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| ReproduceError::UnknownBudget(s.to_string()))
+    }
 }
 
 /// The paper net, the ablations of its fig. 11 and its label comparison, and the baseline.
@@ -60,7 +83,8 @@ impl Variant {
         }
     }
 
-    fn apply(self, c: &mut TrainConfig) {
+    /// Changes the base configuration of a data set into this variant's.
+    pub fn apply(self, c: &mut TrainConfig) {
         match self {
             Variant::Paper => {}
             Variant::BinaryLabels => c.labels = LabelMode::Binary,
@@ -71,9 +95,8 @@ impl Variant {
             Variant::GrConvNet => {
                 // Same width as the paper net of this budget, so the comparison is of designs.
                 let width = c.net.base_channels;
-                c.set_model(ModelKind::GrConvNet);
+                c.set_model_and_labels(ModelKind::GrConvNet);
                 c.net.base_channels = width;
-                c.labels = LabelMode::Binary;
             }
         }
     }

@@ -1,5 +1,5 @@
 //! Mean and spread over seeds, and whether a difference is larger than the spread.
-use super::matrix::{RunResult, Variant};
+use crate::matrix::{RunResult, Variant};
 use grasp_train::{DatasetKind, EvalReport};
 
 pub const JACCARD_KEYS: [&str; 5] = ["0.25", "0.30", "0.35", "0.40", "0.45"];

@@ -1,12 +1,15 @@
 //! `docs/results/README.md` and its plots, from the runs' results.
-use super::matrix::{Budget, RunResult, Variant, DATASETS};
-use super::stats::{self, compare, Decoder, Spread, Verdict, ANGLE_KEYS, JACCARD_KEYS};
-use anyhow::Context as _;
+use crate::claims::claims;
+use crate::matrix::{Budget, RunResult, Variant, DATASETS};
+use crate::stats::{self, Decoder, Spread, ANGLE_KEYS, JACCARD_KEYS};
+use crate::{write_atomic, ReproduceError};
 use grasp_train::{plots, DatasetKind, DeviceKind};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+/// What the report says about the invocation that made it.
+#[derive(Clone, Debug)]
 pub struct Context {
     pub command: String,
     pub budget: Budget,
@@ -15,7 +18,7 @@ pub struct Context {
     pub seeds: u64,
 }
 
-fn pct(s: Option<Spread>) -> String {
+pub(crate) fn pct(s: Option<Spread>) -> String {
     s.map_or("–".into(), |s| format!("{:.1} ± {:.1}", 100.0 * s.mean, 100.0 * s.std))
 }
 
@@ -53,7 +56,7 @@ fn utc_now() -> String {
     format!("{y:04}-{m:02}-{d:02} {:02}:{:02} UTC", rem / 3600, rem % 3600 / 60)
 }
 
-fn on_dataset(results: &[RunResult], d: DatasetKind) -> Vec<&RunResult> {
+pub(crate) fn on_dataset(results: &[RunResult], d: DatasetKind) -> Vec<&RunResult> {
     results.iter().filter(|r| r.dataset == d).collect()
 }
 
@@ -108,7 +111,7 @@ fn plots_for(
     results: &[RunResult],
     d: DatasetKind,
     dec: Decoder,
-) -> anyhow::Result<Vec<PathBuf>> {
+) -> Result<Vec<PathBuf>, ReproduceError> {
     let labels = [Variant::Paper, Variant::BinaryLabels, Variant::Gauss2dLabels, Variant::GrConvNet];
     let series = |jac: bool| -> Vec<(String, BTreeMap<String, f64>)> {
         labels.iter().map(|&v| (v.name().to_string(), mean_sweep(results, d, v, dec, jac))).collect()
@@ -123,8 +126,8 @@ fn plots_for(
     let jp = dir.join(format!("{name}_jaccard_sweep.png"));
     let ap = dir.join(format!("{name}_angle_sweep.png"));
     let bp = dir.join(format!("{name}_ablation.png"));
-    plots::jaccard_sweep_plot(&jp, &jr)?;
-    plots::angle_sweep_plot(&ap, &ar)?;
+    plots::jaccard_sweep_plot(&jp, &jr).map_err(|e| ReproduceError::train("plotting", &jp, e))?;
+    plots::angle_sweep_plot(&ap, &ar).map_err(|e| ReproduceError::train("plotting", &ap, e))?;
     let bars: Vec<(String, f64, Option<f64>)> = Variant::ALL
         .iter()
         .filter_map(|&v| {
@@ -133,170 +136,13 @@ fn plots_for(
         })
         .collect();
     let title = format!("{}, {}: success at J > 0.25, θ < 30° (mean ± std)", d.name(), dec.describe());
-    plots::bar_plot(&bp, &title, &bars)?;
+    plots::bar_plot(&bp, &title, &bars).map_err(|e| ReproduceError::train("plotting", &bp, e))?;
     Ok(vec![jp, ap, bp])
 }
 
-fn word(v: Verdict) -> &'static str {
-    match v {
-        Verdict::Higher => "higher, by more than the spread",
-        Verdict::Lower => "lower, by more than the spread",
-        Verdict::WithinSpread => "within the spread",
-    }
-}
-
-fn cmp_line(
-    results: &[RunResult],
-    d: DatasetKind,
-    a: Variant,
-    b: Variant,
-    label: &str,
-    pick: &dyn Fn(&RunResult) -> Option<f64>,
-) -> Option<(Verdict, String)> {
-    let sa = stats::metric(results, d, a, pick)?;
-    let sb = stats::metric(results, d, b, pick)?;
-    let v = compare(&sa, &sb);
-    Some((
-        v,
-        format!(
-            "{label}: `{}` {} vs `{}` {} ({})",
-            a.name(),
-            pct(Some(sa)),
-            b.name(),
-            pct(Some(sb)),
-            word(v)
-        ),
-    ))
-}
-
-fn verdict(vs: &[Verdict]) -> &'static str {
-    if vs.is_empty() {
-        "not measurable here"
-    } else if vs.iter().all(|v| *v == Verdict::Higher) {
-        "reproduced"
-    } else if vs.contains(&Verdict::Lower) {
-        "not reproduced"
-    } else if vs.contains(&Verdict::Higher) {
-        "partly reproduced"
-    } else {
-        "not distinguishable at this budget (every difference is within the seeds' spread)"
-    }
-}
-
-/// One claim's verdict on each data set, and the sentence that sums them up.
-fn summary(per_dataset: &[(DatasetKind, &'static str)]) -> String {
-    let mut by_verdict: BTreeMap<&str, Vec<String>> = BTreeMap::new();
-    for (d, v) in per_dataset {
-        by_verdict.entry(v).or_default().push(d.to_string());
-    }
-    let parts: Vec<String> = by_verdict.iter().map(|(v, ds)| format!("{v} on {}", ds.join(", "))).collect();
-    format!("**{}**", parts.join("; "))
-}
-
-type Pick = Box<dyn Fn(&RunResult) -> Option<f64>>;
-
-/// One comparison of a claim: `paper` against `other` at one metric, under a given decoder.
-struct Comparison {
-    other: Variant,
-    label: &'static str,
-    pick: fn(Decoder) -> Pick,
-}
-
-fn at_default(dec: Decoder) -> Pick {
-    Box::new(stats::success(dec))
-}
-fn at_j45(dec: Decoder) -> Pick {
-    Box::new(stats::jaccard(dec, "0.45"))
-}
-fn at_a10(dec: Decoder) -> Pick {
-    Box::new(stats::angle(dec, "10"))
-}
-fn keep_j(dec: Decoder) -> Pick {
-    Box::new(stats::retention(dec, stats::Sweep::Jaccard, "0.45"))
-}
-fn keep_a(dec: Decoder) -> Pick {
-    Box::new(stats::retention(dec, stats::Sweep::Angle, "10"))
-}
-
-/// Every data set's comparisons under both decoders, their verdicts, and the summing-up lines.
-/// Below this many test images one image moves a rate by more than 5 points: the spread rule
-/// still runs, but a verdict from so few images is not called.
-const MIN_TEST_IMAGES: usize = 20;
-const TOO_FEW: &str = "not measurable here (fewer than 20 test images)";
-
-fn claim(out: &mut String, results: &[RunResult], comparisons: &[Comparison]) {
-    let decoders = [Decoder::Default, Decoder::BestGuess];
-    let mut verdicts: Vec<Vec<(DatasetKind, &'static str)>> = vec![Vec::new(); decoders.len()];
-    for d in DATASETS {
-        let Some(images) = on_dataset(results, d).first().map(|r| r.eval.summary.images) else { continue };
-        let _ = writeln!(out, "- **{d}** ({images} test images):");
-        for (k, dec) in decoders.into_iter().enumerate() {
-            let _ = writeln!(out, "  - {}:", dec.describe());
-            let mut vs = Vec::new();
-            for c in comparisons {
-                let pick = (c.pick)(dec);
-                if let Some((v, line)) = cmp_line(results, d, Variant::Paper, c.other, c.label, &*pick) {
-                    vs.push(v);
-                    let _ = writeln!(out, "    - {line}");
-                }
-            }
-            if images < MIN_TEST_IMAGES {
-                let step = 100.0 / images.max(1) as f64;
-                let _ = writeln!(
-                    out,
-                    "    - verdict: **{TOO_FEW}**: one image is {step:.1} points; by the spread rule alone: {}",
-                    verdict(&vs)
-                );
-                verdicts[k].push((d, TOO_FEW));
-            } else {
-                let _ = writeln!(out, "    - verdict: **{}**", verdict(&vs));
-                verdicts[k].push((d, verdict(&vs)));
-            }
-        }
-    }
-    let _ = writeln!(out);
-    for (dec, vs) in decoders.iter().zip(&verdicts) {
-        let _ = writeln!(out, "- In short, {}: {}.", dec.describe(), summary(vs));
-    }
-}
-
-fn claims(out: &mut String, results: &[RunResult]) {
-    use Variant::*;
-    let _ = writeln!(out, "## The claims\n");
-    let _ = writeln!(out, "A difference counts only when the two means differ by more than the sum of their standard deviations over seeds. A claim is *reproduced* on a data set when every comparison listed goes its way by more than the spread, *not reproduced* when one goes the other way by more than the spread, *partly reproduced* when some go its way and the rest are within the spread. Each comparison is made twice: with the decoder of training (a peak must exceed 0.2, as in GR-ConvNet's evaluation, so a net whose quality map is still faint finds no grasp; the column *no grasp found* counts those images) and with every image's best peak (where the net points, however faint).\n");
-
-    let _ =
-        writeln!(out, "### 1. Gaussian-guided labels keep accuracy as the thresholds tighten (fig. 9, 10)\n");
-    let _ = writeln!(out, "Compared: the paper net with its labels (`paper`) against the same net with binary and with 2-D Gaussian labels, at the strictest thresholds of the sweeps, and by *retention*: the share of the successes at J > 0.25 (θ < 30°) still counted at J > 0.45 (θ < 10°).\n");
-    let mut labels = Vec::new();
-    for other in [BinaryLabels, Gauss2dLabels] {
-        labels.push(Comparison { other, label: "J > 0.45", pick: at_j45 });
-        labels.push(Comparison { other, label: "θ < 10°", pick: at_a10 });
-        labels.push(Comparison { other, label: "retention J 0.25 → 0.45", pick: keep_j });
-        labels.push(Comparison { other, label: "retention θ 30° → 10°", pick: keep_a });
-    }
-    claim(out, results, &labels);
-
-    let _ = writeln!(out, "\n### 2. Each module adds accuracy (fig. 11)\n");
-    let _ = writeln!(out, "Compared: the paper net against itself with one part removed or replaced, at the default J > 0.25, θ < 30°.\n");
-    let modules: Vec<Comparison> = [NoDcn, NoGlff, SingleScale, BinaryLabels]
-        .into_iter()
-        .map(|other| Comparison { other, label: "success", pick: at_default })
-        .collect();
-    claim(out, results, &modules);
-
-    let _ = writeln!(out, "\n### 3. The paper net beats GR-ConvNet\n");
-    let _ = writeln!(out, "Compared: `paper` against GR-ConvNet3 of the same width, trained on the same data for the same epochs.\n");
-    let baseline = [
-        Comparison { other: GrConvNet, label: "J > 0.25", pick: at_default },
-        Comparison { other: GrConvNet, label: "J > 0.45", pick: at_j45 },
-        Comparison { other: GrConvNet, label: "θ < 10°", pick: at_a10 },
-    ];
-    claim(out, results, &baseline);
-}
-
-pub fn write(dir: &Path, results: &[RunResult], ctx: &Context) -> anyhow::Result<PathBuf> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+/// Writes `README.md`, `results.json` and the plots into `dir`; gives the README's path.
+pub fn write(dir: &Path, results: &[RunResult], ctx: &Context) -> Result<PathBuf, ReproduceError> {
+    std::fs::create_dir_all(dir).map_err(|source| ReproduceError::io("create", dir, source))?;
     let mut out = String::new();
     let _ = writeln!(out, "# Reproducing the paper's claims\n");
     let _ =
@@ -373,9 +219,9 @@ pub fn write(dir: &Path, results: &[RunResult], ctx: &Context) -> anyhow::Result
     let _ = writeln!(out);
     claims(&mut out, results);
     let json = dir.join("results.json");
-    super::write_atomic(&json, &serde_json::to_vec_pretty(results)?)?;
+    write_atomic(&json, &crate::to_json(&json, results)?)?;
     let readme = dir.join("README.md");
-    super::write_atomic(&readme, out.as_bytes())?;
+    write_atomic(&readme, out.as_bytes())?;
     Ok(readme)
 }
 
@@ -390,15 +236,5 @@ mod tests {
         assert!((2024..2100).contains(&year), "{s}");
         assert_eq!(&s[4..5], "-");
         assert!(s.ends_with("UTC"));
-    }
-
-    #[test]
-    fn verdict_needs_every_comparison_higher() {
-        use Verdict::*;
-        assert_eq!(verdict(&[Higher, Higher]), "reproduced");
-        assert_eq!(verdict(&[Higher, Lower]), "not reproduced");
-        assert_eq!(verdict(&[Higher, WithinSpread]), "partly reproduced");
-        assert!(verdict(&[WithinSpread]).starts_with("not distinguishable"));
-        assert_eq!(verdict(&[]), "not measurable here");
     }
 }

@@ -1,0 +1,188 @@
+//! Training and evaluating the matrix: each run once, a finished run of the same configuration
+//! (the same fingerprint) reused, so an interrupted reproduction continues where it stopped.
+use crate::matrix::{self, Budget, RunResult, RunSpec};
+use crate::{report, to_json, write_atomic, ReproduceError};
+use grasp_net::Precision;
+use grasp_train::{DeviceKind, EvalOptions, EvalReport, EvalRequest, TrainConfig};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// One reproduction: which runs, on what, and where they and the report go.
+#[derive(Clone, Debug)]
+pub struct Request {
+    pub budget: Budget,
+    pub device: DeviceKind,
+    /// Where the report and plots go.
+    pub out: PathBuf,
+    /// Where the training runs go (kept, so a rerun continues).
+    pub work: PathBuf,
+    /// Seeds per configuration (at least one; three for a spread).
+    pub seeds: u64,
+    pub cornell: PathBuf,
+    pub jacquard: PathBuf,
+    /// Only these data sets (their names); empty: all.
+    pub datasets: Vec<String>,
+    /// Only these configurations (their names); empty: all.
+    pub variants: Vec<String>,
+    /// libtorch threads (none: libtorch's choice).
+    pub threads: Option<usize>,
+    /// The command line the report names.
+    pub command: String,
+}
+
+impl Request {
+    /// The defaults of `grasp reproduce` on the given real samples.
+    pub fn new(budget: Budget, cornell: impl Into<PathBuf>, jacquard: impl Into<PathBuf>) -> Self {
+        Self {
+            budget,
+            device: DeviceKind::Cpu,
+            out: PathBuf::from("docs/results"),
+            work: PathBuf::from("runs/reproduce"),
+            seeds: 3,
+            cornell: cornell.into(),
+            jacquard: jacquard.into(),
+            datasets: Vec::new(),
+            variants: Vec::new(),
+            threads: None,
+            command: "grasp reproduce".into(),
+        }
+    }
+
+    /// The runs of the matrix this request selects, in training order.
+    pub fn specs(&self) -> Result<Vec<RunSpec>, ReproduceError> {
+        if self.seeds < 1 {
+            return Err(ReproduceError::NoSeeds);
+        }
+        let mut specs = matrix::runs(self.budget, self.seeds, &self.cornell, &self.jacquard, &self.work);
+        if !self.datasets.is_empty() {
+            specs.retain(|s| self.datasets.iter().any(|d| d == s.dataset.name()));
+            if specs.is_empty() {
+                return Err(ReproduceError::NoDataset(self.datasets.clone()));
+            }
+        }
+        if !self.variants.is_empty() {
+            specs.retain(|s| self.variants.iter().any(|v| v == s.variant.name()));
+            if specs.is_empty() {
+                return Err(ReproduceError::NoVariant(self.variants.clone()));
+            }
+        }
+        Ok(specs)
+    }
+
+    /// A run's configuration as trained: the matrix's, on this request's machine and folder.
+    pub fn config(&self, spec: &RunSpec) -> TrainConfig {
+        let mut cfg = spec.config.clone();
+        cfg.device = self.device;
+        cfg.threads = self.threads;
+        cfg.out =
+            self.work.join(spec.dataset.name()).join(spec.variant.name()).join(format!("seed{}", spec.seed));
+        cfg
+    }
+}
+
+/// What a reproduction is doing, for the caller to show.
+#[derive(Debug)]
+pub enum Progress<'a> {
+    /// Run `index` (from 1) of `total` starts, `elapsed_s` into the reproduction.
+    Run { index: usize, total: usize, spec: &'a RunSpec, elapsed_s: f64 },
+    /// The run's earlier `result.json` has its configuration: it is not trained again.
+    Reusing { result: &'a Path },
+}
+
+/// Trains and evaluates every selected run (or reuses it), then writes the report; gives the
+/// path of `README.md`.
+pub fn reproduce(req: &Request, progress: &mut dyn FnMut(Progress)) -> Result<PathBuf, ReproduceError> {
+    let started = Instant::now();
+    let specs = req.specs()?;
+    for d in [&req.cornell, &req.jacquard] {
+        if !d.is_dir() {
+            return Err(ReproduceError::MissingData(d.clone()));
+        }
+    }
+    let mut results = Vec::with_capacity(specs.len());
+    for (i, spec) in specs.iter().enumerate() {
+        let cfg = req.config(spec);
+        let elapsed_s = started.elapsed().as_secs_f64();
+        progress(Progress::Run { index: i + 1, total: specs.len(), spec, elapsed_s });
+        results.push(run_one(spec, &cfg, progress)?);
+    }
+    let ctx = report::Context {
+        command: req.command.clone(),
+        budget: req.budget,
+        device: req.device,
+        wall_s: started.elapsed().as_secs_f64(),
+        seeds: req.seeds,
+    };
+    report::write(&req.out, &results, &ctx)
+}
+
+/// Trains and evaluates one run, or reads the result of an earlier identical run.
+fn run_one(
+    spec: &RunSpec,
+    cfg: &TrainConfig,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<RunResult, ReproduceError> {
+    let result_path = cfg.out.join("result.json");
+    let fingerprint = matrix::fingerprint(cfg);
+    if let Some(mut done) = read_result(&result_path) {
+        if done.fingerprint == fingerprint {
+            progress(Progress::Reusing { result: &result_path });
+            if done.best_guess.is_none() {
+                done.best_guess = Some(best_guess(cfg, &done.eval)?);
+                write_atomic(&result_path, &to_json(&result_path, &done)?)?;
+            }
+            return Ok(done);
+        }
+    }
+    if cfg.out.exists() {
+        // A stale or interrupted run of another configuration: start it afresh.
+        std::fs::remove_dir_all(&cfg.out).map_err(|e| ReproduceError::io("clear", &cfg.out, e))?;
+    }
+    let outcome = grasp_train::train(cfg).map_err(|e| ReproduceError::train("training", &cfg.out, e))?;
+    let eval = outcome.test.clone().ok_or_else(|| ReproduceError::NoTestEvaluation(cfg.out.clone()))?;
+    let result = RunResult {
+        dataset: spec.dataset,
+        variant: spec.variant,
+        seed: spec.seed,
+        fingerprint,
+        best_guess: Some(best_guess(cfg, &eval)?),
+        eval,
+        train_wall_s: outcome.wall_s,
+        epochs: outcome.epochs_completed,
+    };
+    write_atomic(&result_path, &to_json(&result_path, &result)?)?;
+    Ok(result)
+}
+
+/// The run's best checkpoint on its test images, every image's best peak kept.
+fn best_guess(cfg: &TrainConfig, eval: &EvalReport) -> Result<EvalReport, ReproduceError> {
+    let checkpoint = grasp_train::RunLayout::new(&cfg.out).best();
+    let failed = |e| ReproduceError::train("evaluating (best guess)", &checkpoint, e);
+    let req = EvalRequest {
+        checkpoint: checkpoint.clone(),
+        dataset: cfg.data.dataset,
+        path: cfg.data.path.clone(),
+        split: Some(cfg.data.split),
+        top_n: cfg.top_n.max(1),
+        precision: Precision::Fp32,
+        device: cfg.device.device().map_err(failed)?,
+        options: EvalOptions {
+            peak_threshold: Some(grasp_train::BEST_GUESS_THRESHOLD),
+            ..EvalOptions::default()
+        },
+    };
+    let (out, _) = grasp_train::evaluate_checkpoint(&req).map_err(failed)?;
+    // Same checkpoint, same held-apart images: only the decoder's threshold differs.
+    if out.report.summary.images != eval.summary.images {
+        return Err(ReproduceError::ImageCountMismatch {
+            checkpoint,
+            best: out.report.summary.images,
+            test: eval.summary.images,
+        });
+    }
+    Ok(out.report)
+}
+
+fn read_result(path: &Path) -> Option<RunResult> {
+    serde_json::from_slice(&std::fs::read(path).ok()?).ok()
+}

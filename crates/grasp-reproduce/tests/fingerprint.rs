@@ -1,0 +1,68 @@
+//! The run fingerprints are pinned: `result.json` files are keyed by them and reused across
+//! sessions, so a change throws away every finished run. The values were computed by the code
+//! before it moved out of `grasp-cli` (commit b5bc626): four configurations written out in
+//! `fixtures/fingerprints.tsv` (readable when one differs), and an FNV-1a hash of the lines of
+//! the whole matrix of both budgets, 3 seeds, on fixed paths.
+//!
+//! A deliberate change of `TrainConfig` changes these values; then every finished run is trained
+//! again, and this test is the place to see that happen and to update the pins on purpose.
+use grasp_reproduce::{fingerprint, runs, Budget, RunSpec};
+use std::path::Path;
+
+/// One line per run: budget, data set, configuration, seed, fingerprint. The precision is set to
+/// fp32 because the quick budget's `auto` depends on the CPU (bf16 where it is native); the device
+/// is the CLI's default.
+fn line(budget: Budget, spec: &RunSpec) -> String {
+    let mut cfg = spec.config.clone();
+    cfg.precision = grasp_net::Precision::Fp32;
+    cfg.device = grasp_train::DeviceKind::Cpu;
+    let (d, v, s) = (spec.dataset.name(), spec.variant.name(), spec.seed);
+    format!("{budget:?}\t{d}\t{v}\t{s}\t{}\n", fingerprint(&cfg))
+}
+
+fn matrix_lines() -> Vec<String> {
+    let (c, j, w) = (Path::new("/data/cornell"), Path::new("/data/jacquard"), Path::new("/runs/reproduce"));
+    Budget::ALL.into_iter().flat_map(|b| runs(b, 3, c, j, w).into_iter().map(move |s| line(b, &s))).collect()
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
+}
+
+#[test]
+fn four_fingerprints_are_those_of_the_code_before_the_move() {
+    let pinned = include_str!("fixtures/fingerprints.tsv");
+    let lines = matrix_lines();
+    let mut checked = 0;
+    for want in pinned.lines() {
+        let key: Vec<&str> = want.splitn(5, '\t').take(4).collect();
+        let got = lines
+            .iter()
+            .find(|l| l.splitn(5, '\t').take(4).eq(key.iter().copied()))
+            .unwrap_or_else(|| panic!("the matrix has no run {key:?}"));
+        assert_eq!(got.trim_end(), want, "fingerprint of {key:?} changed");
+        checked += 1;
+    }
+    assert_eq!(checked, 4);
+}
+
+#[test]
+fn the_whole_matrix_has_the_fingerprints_of_the_code_before_the_move() {
+    let lines = matrix_lines();
+    assert_eq!(lines.len(), 2 * 7 * 3 * 3);
+    let all = lines.concat();
+    assert_eq!(all.len(), 138_531, "length of all fingerprint lines");
+    assert_eq!(fnv1a(all.as_bytes()), 0xf2f8_c998_6d51_b740, "hash of all fingerprint lines");
+}
+
+#[test]
+fn the_fingerprint_ignores_where_and_how_fast_a_run_trains() {
+    let spec = &runs(Budget::Quick, 1, Path::new("/c"), Path::new("/j"), Path::new("/w"))[0];
+    let mut moved = spec.config.clone();
+    moved.out = "/elsewhere".into();
+    moved.threads = Some(7);
+    moved.workers = 3;
+    assert_eq!(fingerprint(&moved), fingerprint(&spec.config));
+    moved.seed += 1;
+    assert_ne!(fingerprint(&moved), fingerprint(&spec.config));
+}
