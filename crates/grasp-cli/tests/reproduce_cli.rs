@@ -1,0 +1,53 @@
+//! `grasp reproduce`'s flags after the move into `grasp-reproduce`: the same names and values, and
+//! selections that cannot be meant refused before any run is trained.
+use std::process::Command;
+
+fn grasp(args: &[&str]) -> (bool, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_grasp")).args(args).output().expect("run grasp");
+    let (out, err) =
+        (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned());
+    assert!(!err.contains("panicked"), "grasp {args:?} panicked: {err}");
+    (o.status.success(), out, err)
+}
+
+#[test]
+fn help_lists_every_flag_and_both_budgets() {
+    let (ok, out, err) = grasp(&["reproduce", "--help"]);
+    assert!(ok, "{err}");
+    for flag in [
+        "--budget",
+        "--device",
+        "--out",
+        "--work",
+        "--seeds",
+        "--cornell",
+        "--jacquard",
+        "--datasets",
+        "--variants",
+        "--threads",
+    ] {
+        assert!(out.contains(flag), "--help lacks {flag}: {out}");
+    }
+    assert!(out.contains("possible values: quick, full"), "{out}");
+    assert!(out.contains("[default: quick]"), "{out}");
+}
+
+#[test]
+fn bad_selections_are_refused_before_training() {
+    let work = std::env::temp_dir().join(format!("grasp-reproduce-cli-{}", std::process::id()));
+    let w = work.to_str().unwrap();
+    for (args, want) in [
+        (vec!["--budget", "medium"], "possible values: quick, full"),
+        (vec!["--seeds", "0"], "--seeds must be at least 1"),
+        (vec!["--datasets", "nothing"], "selects no data set"),
+        (vec!["--variants", "paper-ish"], "selects no configuration"),
+        (vec!["--cornell", "/nonexistent/cornell"], "data folder /nonexistent/cornell is missing"),
+    ] {
+        let mut all = vec!["reproduce", "--work", w, "--out", w];
+        all.extend(args.iter().copied());
+        let (ok, _, err) = grasp(&all);
+        assert!(!ok, "{args:?} was accepted");
+        assert!(err.contains(want), "{args:?}: expected {want:?} in {err}");
+    }
+    assert!(!work.exists(), "a refused reproduction wrote {}", work.display());
+}
