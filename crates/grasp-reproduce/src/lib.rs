@@ -44,8 +44,9 @@ pub enum ReproduceError {
     Io { action: &'static str, path: PathBuf, source: std::io::Error },
     #[error("cannot serialise {}: {source}", path.display())]
     Json { path: PathBuf, source: serde_json::Error },
+    /// Boxed: a training error is large, and this enum is the `Err` of every call.
     #[error("{what} {}: {source}", path.display())]
-    Train { what: &'static str, path: PathBuf, source: grasp_train::TrainError },
+    Train { what: &'static str, path: PathBuf, source: Box<grasp_train::TrainError> },
     #[error("run {} produced no test evaluation", .0.display())]
     NoTestEvaluation(PathBuf),
     #[error("{}: the best-guess evaluation saw {best} images, the test evaluation {test}", checkpoint.display())]
@@ -58,7 +59,7 @@ impl ReproduceError {
     }
 
     fn train(what: &'static str, path: &Path, source: grasp_train::TrainError) -> Self {
-        Self::Train { what, path: path.to_path_buf(), source }
+        Self::Train { what, path: path.to_path_buf(), source: Box::new(source) }
     }
 }
 
