@@ -16,7 +16,7 @@
 //! let c = r.corners(); // Cornell order: c[0] -> c[1] runs along the opening axis
 //! assert!(c[1].y < c[0].y, "counter-clockwise in the image goes up (y points down)");
 //! let back = GraspRect::from_corners(&c);
-//! assert!((back.x - 100.0).abs() < 1e-9 && (back.length - 60.0).abs() < 1e-9);
+//! assert!((back.x - 100.0).abs() < 1e-9 && (back.length_px - 60.0).abs() < 1e-9);
 //! // Turned by pi it is the same grasp: the angle stays canonical in [-pi/2, pi/2).
 //! let turned = r.rotated(PI, Point::new(100.0, 80.0));
 //! assert!(angle_diff_mod_pi(turned.theta, r.theta) < 1e-9);

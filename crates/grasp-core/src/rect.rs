@@ -16,21 +16,24 @@ impl Point {
 
 /// An oriented grasp rectangle in image pixels.
 ///
-/// `length` is the opening width along the opening axis (the paper's w), `jaw` the size of the
-/// jaws across it (the paper's h). `theta` is kept canonical in `[-pi/2, pi/2)` by every
+/// `length_px` is the opening width along the opening axis (the paper's w), `jaw_px` the size
+/// of the jaws across it (the paper's h), both in pixels; their JSON keys stay `length` and
+/// `jaw` (the files written before these names, and the Python API, use them). `theta` is kept canonical in `[-pi/2, pi/2)` by every
 /// constructor and transform.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GraspRect {
     pub x: f64,
     pub y: f64,
     pub theta: f64,
-    pub length: f64,
-    pub jaw: f64,
+    #[serde(rename = "length", alias = "length_px")]
+    pub length_px: f64,
+    #[serde(rename = "jaw", alias = "jaw_px")]
+    pub jaw_px: f64,
 }
 
 impl GraspRect {
     pub fn new(x: f64, y: f64, theta: f64, length: f64, jaw: f64) -> Self {
-        Self { x, y, theta: canonical_angle(theta), length, jaw }
+        Self { x, y, theta: canonical_angle(theta), length_px: length, jaw_px: jaw }
     }
 
     pub fn center(&self) -> Point {
@@ -63,13 +66,13 @@ impl GraspRect {
     pub fn corners(&self) -> [Point; 4] {
         let u = self.opening_dir();
         let v = self.jaw_dir();
-        let (hl, hj) = (self.length / 2.0, self.jaw / 2.0);
+        let (hl, hj) = (self.length_px / 2.0, self.jaw_px / 2.0);
         let at = |a: f64, b: f64| Point::new(self.x + a * u.x + b * v.x, self.y + a * u.y + b * v.y);
         [at(-hl, -hj), at(hl, -hj), at(hl, hj), at(-hl, hj)]
     }
 
     pub fn area(&self) -> f64 {
-        self.length * self.jaw
+        self.length_px * self.jaw_px
     }
 
     /// Scaled about the image origin by `factor` (both axes): positions and sizes scale.
@@ -77,8 +80,8 @@ impl GraspRect {
         Self {
             x: self.x * factor,
             y: self.y * factor,
-            length: self.length * factor,
-            jaw: self.jaw * factor,
+            length_px: self.length_px * factor,
+            jaw_px: self.jaw_px * factor,
             ..*self
         }
     }
@@ -88,8 +91,8 @@ impl GraspRect {
         Self {
             x: pivot.x + (self.x - pivot.x) * factor,
             y: pivot.y + (self.y - pivot.y) * factor,
-            length: self.length * factor,
-            jaw: self.jaw * factor,
+            length_px: self.length_px * factor,
+            jaw_px: self.jaw_px * factor,
             ..*self
         }
     }
@@ -107,19 +110,19 @@ impl GraspRect {
             pivot.x + c * dx + s * dy,
             pivot.y - s * dx + c * dy,
             self.theta + angle,
-            self.length,
-            self.jaw,
+            self.length_px,
+            self.jaw_px,
         )
     }
 
     /// Mirrored left-right in an image `width_px` pixels wide (column `i` -> `width_px - 1 - i`).
     pub fn flipped_horizontally(&self, width_px: usize) -> Self {
-        Self::new(width_px as f64 - 1.0 - self.x, self.y, -self.theta, self.length, self.jaw)
+        Self::new(width_px as f64 - 1.0 - self.x, self.y, -self.theta, self.length_px, self.jaw_px)
     }
 
     /// True when every field is finite.
     pub fn is_finite(&self) -> bool {
-        [self.x, self.y, self.theta, self.length, self.jaw].iter().all(|v| v.is_finite())
+        [self.x, self.y, self.theta, self.length_px, self.jaw_px].iter().all(|v| v.is_finite())
     }
 }
 
@@ -136,6 +139,17 @@ mod tests {
     use crate::angle_diff_mod_pi;
     use approx::assert_relative_eq;
     use proptest::prelude::*;
+
+    #[test]
+    fn json_keys_stay_length_and_jaw_and_the_unit_names_are_read_too() {
+        let r = GraspRect::new(10.0, 20.0, 0.5, 30.0, 12.0);
+        let text = serde_json::to_string(&r).unwrap();
+        assert_eq!(text, r#"{"x":10.0,"y":20.0,"theta":0.5,"length":30.0,"jaw":12.0}"#);
+        let by_unit: GraspRect =
+            serde_json::from_str(r#"{"x":10.0,"y":20.0,"theta":0.5,"length_px":30.0,"jaw_px":12.0}"#)
+                .unwrap();
+        assert_eq!(by_unit, r);
+    }
     use std::f64::consts::{FRAC_PI_2, PI};
 
     fn close(a: Point, b: Point) -> bool {
@@ -159,8 +173,8 @@ mod tests {
         let c = [Point::new(0.0, 10.0), Point::new(10.0, 0.0), Point::new(12.0, 2.0), Point::new(2.0, 12.0)];
         let r = GraspRect::from_corners(&c);
         assert_relative_eq!(r.theta, PI / 4.0, epsilon = 1e-12);
-        assert_relative_eq!(r.length, 200f64.sqrt(), epsilon = 1e-12);
-        assert_relative_eq!(r.jaw, 8f64.sqrt(), epsilon = 1e-12);
+        assert_relative_eq!(r.length_px, 200f64.sqrt(), epsilon = 1e-12);
+        assert_relative_eq!(r.jaw_px, 8f64.sqrt(), epsilon = 1e-12);
     }
 
     #[test]
@@ -183,7 +197,7 @@ mod tests {
             let back = GraspRect::from_corners(&r.corners());
             prop_assert!((back.x - r.x).abs() < 1e-9 && (back.y - r.y).abs() < 1e-9);
             prop_assert!(angle_diff_mod_pi(back.theta, r.theta) < 1e-9);
-            prop_assert!((back.length - r.length).abs() < 1e-9 && (back.jaw - r.jaw).abs() < 1e-9);
+            prop_assert!((back.length_px - r.length_px).abs() < 1e-9 && (back.jaw_px - r.jaw_px).abs() < 1e-9);
             let again = back.corners();
             let c = r.corners();
             // Same corners, up to the pi symmetry (which swaps corner 0/1 with 2/3).
@@ -194,7 +208,7 @@ mod tests {
 
         #[test]
         fn invariant_under_pi(r in rect_strategy()) {
-            let t = GraspRect::new(r.x, r.y, r.theta + PI, r.length, r.jaw);
+            let t = GraspRect::new(r.x, r.y, r.theta + PI, r.length_px, r.jaw_px);
             prop_assert!((t.theta - r.theta).abs() < 1e-9 || angle_diff_mod_pi(t.theta, r.theta) < 1e-9);
             let mut a: Vec<(i64, i64)> = r.corners().iter().map(|p| ((p.x * 1e6).round() as i64, (p.y * 1e6).round() as i64)).collect();
             let mut b: Vec<(i64, i64)> = t.corners().iter().map(|p| ((p.x * 1e6).round() as i64, (p.y * 1e6).round() as i64)).collect();

@@ -44,8 +44,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             r.x,
             r.y,
             r.theta.to_degrees(),
-            r.length,
-            r.jaw
+            r.length_px,
+            r.jaw_px
         );
     }
     Ok(())

@@ -63,7 +63,7 @@ impl Affine {
         let c = self.apply(r.center());
         let u = self.apply_linear(r.opening_dir());
         let v = self.apply_linear(r.jaw_dir());
-        GraspRect::new(c.x, c.y, (-u.y).atan2(u.x), r.length * u.x.hypot(u.y), r.jaw * v.x.hypot(v.y))
+        GraspRect::new(c.x, c.y, (-u.y).atan2(u.x), r.length_px * u.x.hypot(u.y), r.jaw_px * v.x.hypot(v.y))
     }
 
     /// Pixel length scale (the square root of the absolute determinant).

@@ -40,7 +40,7 @@ pub fn draw_grasp(img: &mut Array3<u8>, r: &GraspRect) {
     draw_line(img, c[0], c[1], SIDE_RGB, 1);
     draw_line(img, c[2], c[3], SIDE_RGB, 1);
     let u = r.opening_dir();
-    let h = r.length / 2.0;
+    let h = r.length_px / 2.0;
     draw_line(
         img,
         Point::new(r.x - h * u.x, r.y - h * u.y),

@@ -161,7 +161,7 @@ mod tests {
         for (a, b) in rects.iter().zip(&back.rects) {
             assert_relative_eq!(a.x, b.x, epsilon = 1e-9);
             assert_relative_eq!(a.theta, b.theta, epsilon = 1e-9);
-            assert_relative_eq!(a.length, b.length, epsilon = 1e-9);
+            assert_relative_eq!(a.length_px, b.length_px, epsilon = 1e-9);
         }
     }
 
@@ -171,8 +171,8 @@ mod tests {
         assert_eq!(got.rects.len(), 2);
         let r = got.rects[0];
         assert_relative_eq!(r.theta, -52.1f64.to_radians(), epsilon = 1e-12);
-        assert_relative_eq!(r.length, 22.5);
-        assert_relative_eq!(r.jaw, 27.4);
+        assert_relative_eq!(r.length_px, 22.5);
+        assert_relative_eq!(r.jaw_px, 27.4);
         // Opening direction (cos t, sin t) in y-down pixels equals our (cos theta, -sin theta).
         let t = 52.1f64.to_radians();
         assert_relative_eq!(r.opening_dir().x, t.cos(), epsilon = 1e-12);

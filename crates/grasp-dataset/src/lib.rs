@@ -23,7 +23,7 @@
 //! assert_eq!((ds.len(), sample.id.as_str()), (1, "pcd0100"));
 //! assert_eq!(sample.rgb.dim(), (48, 64, 3));
 //! let r = sample.positives[0]; // centre (20, 25), opening 20 px along x, jaw 10 px
-//! assert_eq!((r.x, r.y, r.length, r.jaw), (20.0, 25.0, 20.0, 10.0));
+//! assert_eq!((r.x, r.y, r.length_px, r.jaw_px), (20.0, 25.0, 20.0, 10.0));
 //! std::fs::remove_dir_all(&root)?;
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```

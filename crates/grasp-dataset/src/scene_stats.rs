@@ -118,9 +118,9 @@ fn measure(s: &Sample) -> Vec<(&'static str, Vec<f64>)> {
         })
         .collect();
     vec![
-        ("opening_px", g.iter().map(|r| r.length).collect()),
-        ("jaw_px", g.iter().map(|r| r.jaw).collect()),
-        ("jaw_over_opening", g.iter().map(|r| r.jaw / r.length.max(1e-9)).collect()),
+        ("opening_px", g.iter().map(|r| r.length_px).collect()),
+        ("jaw_px", g.iter().map(|r| r.jaw_px).collect()),
+        ("jaw_over_opening", g.iter().map(|r| r.jaw_px / r.length_px.max(1e-9)).collect()),
         ("grasps_per_image", vec![g.len() as f64]),
         ("centre_offset_px", g.iter().map(|r| (r.x - centre.0).hypot(r.y - centre.1)).collect()),
         ("object_area_frac", area),

@@ -44,7 +44,7 @@ pub fn stats(format: DatasetFormat, path: &Path) -> Result<DatasetStats, Dataset
     let add_positives = |s: &mut DatasetStats, rects: &[grasp_core::GraspRect]| {
         let distinct: BTreeSet<[u64; 4]> = rects
             .iter()
-            .map(|r| [r.x.to_bits(), r.y.to_bits(), r.theta.to_bits(), r.length.to_bits()])
+            .map(|r| [r.x.to_bits(), r.y.to_bits(), r.theta.to_bits(), r.length_px.to_bits()])
             .collect();
         s.positive_grasps += rects.len();
         s.distinct_positive_grasps += distinct.len();

@@ -21,8 +21,8 @@ fn full_scene(i: usize) -> &'static Sample {
 fn rect_close(a: &GraspRect, b: &GraspRect) -> bool {
     (a.x - b.x).abs() < 1e-6
         && (a.y - b.y).abs() < 1e-6
-        && (a.length - b.length).abs() < 1e-6
-        && (a.jaw - b.jaw).abs() < 1e-6
+        && (a.length_px - b.length_px).abs() < 1e-6
+        && (a.jaw_px - b.jaw_px).abs() < 1e-6
         && angle_diff_mod_pi(a.theta, b.theta) < 1e-9
 }
 
@@ -123,7 +123,7 @@ proptest! {
         let r = GraspRect::new(x, y, t, 30.0, 12.0);
         prop_assert!(rect_close(&c.transform.rect_to_original(&c.transform.rect_to_crop(&r)), &r));
         let scale = c.transform.scale();
-        prop_assert!((c.transform.rect_to_crop(&r).length * scale - 30.0).abs() < 1e-6);
+        prop_assert!((c.transform.rect_to_crop(&r).length_px * scale - 30.0).abs() < 1e-6);
     }
 }
 

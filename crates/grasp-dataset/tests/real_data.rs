@@ -123,8 +123,8 @@ fn cornell_rectangle_follows_the_corner_order_of_the_file() {
     let r = s.positives[0];
     assert!((r.x - 280.0).abs() < 1e-9 && (r.y - 334.85).abs() < 1e-9);
     assert!((r.theta - (-(324.0f64 - 319.7)).atan2(309.0 - 253.0)).abs() < 1e-12);
-    assert!((r.length - (56.0f64).hypot(4.3)).abs() < 1e-9);
-    assert!((r.jaw - (2.0f64).hypot(26.0)).abs() < 1e-9);
+    assert!((r.length_px - (56.0f64).hypot(4.3)).abs() < 1e-9);
+    assert!((r.jaw_px - (2.0f64).hypot(26.0)).abs() < 1e-9);
     assert_eq!(r, GraspRect::from_corners(&c));
 }
 
@@ -159,7 +159,7 @@ fn jacquard_angles_are_negated_degrees() {
     let r = s.positives[0];
     assert!((r.x - 774.60698).abs() < 1e-9 && (r.y - 782.91826).abs() < 1e-9);
     assert!((r.theta + 52.1016f64.to_radians()).abs() < 1e-12);
-    assert!((r.length - 22.5).abs() < 1e-12 && (r.jaw - 27.4022).abs() < 1e-12);
+    assert!((r.length_px - 22.5).abs() < 1e-12 && (r.jaw_px - 27.4022).abs() < 1e-12);
 }
 
 #[test]

@@ -32,7 +32,10 @@ fn synthetic_set_round_trips_through_the_cornell_loader() {
             got.positives.iter().chain(&got.negatives).zip(want.positives.iter().chain(&want.negatives))
         {
             assert!((a.x - b.x).abs() < 1e-9 && (a.y - b.y).abs() < 1e-9, "{a:?} {b:?}");
-            assert!((a.length - b.length).abs() < 1e-9 && (a.jaw - b.jaw).abs() < 1e-9, "{a:?} {b:?}");
+            assert!(
+                (a.length_px - b.length_px).abs() < 1e-9 && (a.jaw_px - b.jaw_px).abs() < 1e-9,
+                "{a:?} {b:?}"
+            );
             assert!(angle_diff_mod_pi(a.theta, b.theta) < 1e-9, "{a:?} {b:?}");
         }
         // d.tiff keeps the sensor holes; the loader fills exactly those.
@@ -78,7 +81,7 @@ fn scenes_look_like_cornell() {
         for r in &s.positives {
             assert!(s.mask[(r.y.round() as usize, r.x.round() as usize)]);
             assert!(r.corners().iter().all(|c| c.x >= -0.5 && c.y >= -0.5 && c.x < 319.5 && c.y < 239.5));
-            assert!(r.length > r.jaw * 0.3 && r.length < 160.0, "{r:?}");
+            assert!(r.length_px > r.jaw_px * 0.3 && r.length_px < 160.0, "{r:?}");
         }
         with_grasps += usize::from(!s.positives.is_empty());
     }

@@ -104,13 +104,13 @@ mod naive {
         };
         for rect in rects {
             let theta = angle_vector(angle_class(rect.theta, k), k, cfg.sigma_a, cfg.angle_cutoff_bins);
-            let wv = (rect.length / cfg.width_max_px).clamp(0.0, 1.0) as f32;
+            let wv = (rect.length_px / cfg.width_max_px).clamp(0.0, 1.0) as f32;
             for (s, &n) in sizes.iter().enumerate() {
                 let r = to_scale(rect, s);
-                let region = GraspRect { length: r.length * cfg.region_ratio, ..r };
+                let region = GraspRect { length_px: r.length_px * cfg.region_ratio, ..r };
                 let px = fill_polygon(&region.corners(), n);
                 let u = r.opening_dir();
-                let sigma = region.length / 2.0 / (2.0 * std::f64::consts::LN_2).sqrt();
+                let sigma = region.length_px / 2.0 / (2.0 * std::f64::consts::LN_2).sqrt();
                 let q: Vec<f32> = px
                     .iter()
                     .map(|&(row, col)| {

@@ -40,7 +40,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             r.x,
             r.y,
             r.theta.to_degrees(),
-            r.length,
+            r.length_px,
             g.quality
         );
     }

@@ -107,7 +107,7 @@ pub fn encode_into(rects: &[GraspRect], cfg: &EncodeConfig, out: &mut GraspMaps)
         let class = angle_class(rect.theta, bins);
         let theta = angle_vector(class, bins, cfg.sigma_a, cfg.angle_cutoff_bins);
         let active: Vec<(usize, f32)> = theta.iter().copied().enumerate().filter(|&(_, v)| v > 0.0).collect();
-        let width_value = (rect.length / cfg.width_max_px).clamp(0.0, 1.0) as f32;
+        let width_value = (rect.length_px / cfg.width_max_px).clamp(0.0, 1.0) as f32;
         for (s, (maps, written)) in out.scales.iter_mut().zip(&mut out.written).enumerate() {
             let scaled = to_scale(rect, s);
             let Some(region) = Region::new(&scaled, cfg.region_ratio) else { continue };
@@ -126,8 +126,8 @@ pub fn to_scale(rect: &GraspRect, s: usize) -> GraspRect {
     GraspRect {
         x: (rect.x + 0.5) / f - 0.5,
         y: (rect.y + 0.5) / f - 0.5,
-        length: rect.length / f,
-        jaw: rect.jaw / f,
+        length_px: rect.length_px / f,
+        jaw_px: rect.jaw_px / f,
         ..*rect
     }
 }
@@ -231,10 +231,10 @@ mod tests {
         let h = to_scale(&r, 1);
         assert_relative_eq!(h.x, 0.5);
         assert_relative_eq!(h.y, 1.5);
-        assert_relative_eq!(h.length, 4.0);
+        assert_relative_eq!(h.length_px, 4.0);
         let q = to_scale(&r, 2);
         assert_relative_eq!(q.x, 0.0);
-        assert_relative_eq!(q.jaw, 1.0);
+        assert_relative_eq!(q.jaw_px, 1.0);
         assert_eq!(to_scale(&r, 0), r);
     }
 

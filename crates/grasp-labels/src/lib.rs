@@ -13,7 +13,7 @@
 //! let maps = encode(&[rect], &cfg);
 //! let full = &maps.scales[0];
 //! let grasps = decode(full.quality.view(), full.angle.view(), full.width.view(), &DecodeConfig::for_encoding(&cfg));
-//! assert!((grasps[0].rect.x - 100.0).abs() <= 1.0 && (grasps[0].rect.length - 60.0).abs() < 1.0);
+//! assert!((grasps[0].rect.x - 100.0).abs() <= 1.0 && (grasps[0].rect.length_px - 60.0).abs() < 1.0);
 //! ```
 
 pub mod angle_class;

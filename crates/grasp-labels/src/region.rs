@@ -37,7 +37,7 @@ pub struct PixelBox {
 impl Region {
     /// `None` for rectangles that are not finite or have no positive length and jaw.
     pub fn new(rect: &GraspRect, region_ratio: f64) -> Option<Self> {
-        if !rect.is_finite() || rect.length <= 0.0 || rect.jaw <= 0.0 || region_ratio.is_nan() {
+        if !rect.is_finite() || rect.length_px <= 0.0 || rect.jaw_px <= 0.0 || region_ratio.is_nan() {
             return None;
         }
         let (s, c) = rect.theta.sin_cos();
@@ -48,8 +48,8 @@ impl Region {
             uy: -s,
             vx: s,
             vy: c,
-            half_a: region_ratio * rect.length / 2.0,
-            half_b: rect.jaw / 2.0,
+            half_a: region_ratio * rect.length_px / 2.0,
+            half_b: rect.jaw_px / 2.0,
         })
     }
 

@@ -40,7 +40,7 @@ pub fn encode_regression(rects: &[GraspRect], cfg: &EncodeConfig) -> Vec<Regress
             for rect in rects {
                 let Some(region) = Region::new(&to_scale(rect, s), cfg.region_ratio) else { continue };
                 let (sin2, cos2) = (2.0 * rect.theta).sin_cos();
-                let width = (rect.length / cfg.width_max_px).clamp(0.0, 1.0) as f32;
+                let width = (rect.length_px / cfg.width_max_px).clamp(0.0, 1.0) as f32;
                 region.for_each_pixel(side, side, |col, row, _, _| {
                     maps.quality[[row, col]] = 1.0;
                     maps.cos2[[row, col]] = cos2 as f32;

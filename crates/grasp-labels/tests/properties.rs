@@ -101,7 +101,7 @@ proptest! {
     #[test]
     fn ggt_axis_edge_and_angle_vector_at_any_pose(r in rect_strategy(), along in -0.999f64..0.999) {
         // Points on the central axis and just inside the region's edge, away from the border.
-        let r = GraspRect { x: 64.0 + r.x.rem_euclid(1.0), y: 64.0 + r.y.rem_euclid(1.0), length: r.length.min(90.0), jaw: r.jaw.min(60.0), ..r };
+        let r = GraspRect { x: 64.0 + r.x.rem_euclid(1.0), y: 64.0 + r.y.rem_euclid(1.0), length_px: r.length_px.min(90.0), jaw_px: r.jaw_px.min(60.0), ..r };
         let cfg = EncodeConfig::new(128, LabelMode::Ggt);
         let m = encode(&[r], &cfg);
         let top = &m.scales[0];
@@ -109,12 +109,12 @@ proptest! {
         // Sample exact pixel positions: the pixel nearest a point, with its own offsets.
         let (ux, uy) = (r.theta.cos(), -r.theta.sin());
         let (vx, vy) = (r.theta.sin(), r.theta.cos());
-        let (px, py) = point(&r, 0.0, along * r.jaw / 2.0);
+        let (px, py) = point(&r, 0.0, along * r.jaw_px / 2.0);
         let (col, row) = (px.round() as usize, py.round() as usize);
         let (dx, dy) = (col as f64 - r.x, row as f64 - r.y);
         let (a, b) = (dx * ux + dy * uy, dx * vx + dy * vy);
-        let half_a = r.length / 6.0;
-        if a.abs() <= half_a && b.abs() <= r.jaw / 2.0 {
+        let half_a = r.length_px / 6.0;
+        if a.abs() <= half_a && b.abs() <= r.jaw_px / 2.0 {
             let sigma = half_a / (2.0 * std::f64::consts::LN_2).sqrt();
             let q = (-a * a / (2.0 * sigma * sigma)).exp();
             prop_assert!((top.quality[[row, col]] as f64 - q).abs() < 1e-6);
@@ -124,7 +124,7 @@ proptest! {
                 let want = if d > 3 { 0.0 } else { (-((d * d) as f64) / 2.0).exp() };
                 prop_assert!((top.angle[[c, row, col]] as f64 - want).abs() < 1e-7);
             }
-            prop_assert!((top.width[[row, col]] as f64 - (r.length / 64.0).min(1.0)).abs() < 1e-6);
+            prop_assert!((top.width[[row, col]] as f64 - (r.length_px / 64.0).min(1.0)).abs() < 1e-6);
         }
     }
 

@@ -25,7 +25,7 @@ fn recovered(want: &GraspRect, got: &Grasp) -> Result<(), String> {
     let g = &got.rect;
     let centre = (g.x - want.x).hypot(g.y - want.y);
     let angle = angle_diff_mod_pi(g.theta, want.theta);
-    let length = (g.length - want.length).abs() / want.length;
+    let length = (g.length_px - want.length_px).abs() / want.length_px;
     if centre <= 1.0 && angle <= HALF_BIN && length <= 0.02 {
         Ok(())
     } else {
@@ -53,7 +53,7 @@ fn every_mode_every_angle() {
                 let got = decode_full(&[want], mode, &default_decode(1));
                 assert_eq!(got.len(), 1, "{mode} {want:?}");
                 recovered(&want, &got[0]).unwrap_or_else(|e| panic!("{mode}: {e}"));
-                assert_eq!(got[0].rect.jaw, got[0].rect.length * 0.5);
+                assert_eq!(got[0].rect.jaw_px, got[0].rect.length_px * 0.5);
             }
         }
     }
@@ -146,7 +146,7 @@ fn fixed_jaw_overrides_the_ratio() {
     let want = GraspRect::new(100.0, 90.0, 0.7, 50.0, 20.0);
     let got =
         decode_full(&[want], LabelMode::Ggt, &DecodeConfig { fixed_jaw_px: Some(17.0), ..default_decode(1) });
-    assert_eq!(got[0].rect.jaw, 17.0);
+    assert_eq!(got[0].rect.jaw_px, 17.0);
 }
 
 #[test]
@@ -169,7 +169,7 @@ fn cos_sin_maps_round_trip() {
         assert!((g.x - want.x).hypot(g.y - want.y) <= 1.0, "{g:?} vs {want:?}");
         // Regression keeps the exact angle.
         assert!(angle_diff_mod_pi(g.theta, want.theta) < 1e-5, "{g:?} vs {want:?}");
-        assert!((g.length - want.length).abs() / want.length <= 0.02);
+        assert!((g.length_px - want.length_px).abs() / want.length_px <= 0.02);
     }
 }
 

@@ -98,7 +98,7 @@ impl Tally {
         for r in rects {
             self.rects += 1;
             self.off += usize::from(!center_on_object(&mask.view(), r));
-            let centre_only = GraspRect { length: 0.0, ..*r };
+            let centre_only = GraspRect { length_px: 0.0, ..*r };
             self.off_centre_pixel += usize::from(!center_on_object(&mask.view(), &centre_only));
         }
     }

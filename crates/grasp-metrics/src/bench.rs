@@ -76,14 +76,14 @@ pub fn random_pairs(seed: u64, n: usize) -> Vec<PairCase> {
                 rng.random_range(10.0..120.0),
                 rng.random_range(5.0..60.0),
             );
-            let reach = rng.random_range(0.0..1.0) * a.length;
+            let reach = rng.random_range(0.0..1.0) * a.length_px;
             let dir = rng.random_range(0.0..std::f64::consts::TAU);
             let b = GraspRect::new(
                 a.x + reach * dir.cos(),
                 a.y + reach * dir.sin(),
                 a.theta + rng.random_range(-0.8..0.8),
-                a.length * rng.random_range(0.5..1.5),
-                a.jaw * rng.random_range(0.5..1.5),
+                a.length_px * rng.random_range(0.5..1.5),
+                a.jaw_px * rng.random_range(0.5..1.5),
             );
             PairCase { a: a.corners(), b: b.corners(), iou: None, angle_diff_deg: None }
         })

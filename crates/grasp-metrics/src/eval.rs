@@ -236,7 +236,7 @@ pub fn evaluate_image(
                 nearest = dist;
                 rec.nearest_gt = Some(g);
                 rec.center_dist_px = Some(dist);
-                rec.center_dist_rel = (gt.length.abs() > 0.0).then(|| dist / gt.length.abs());
+                rec.center_dist_rel = (gt.length_px.abs() > 0.0).then(|| dist / gt.length_px.abs());
             }
         }
         rec.success = rec.matched_gt.is_some();
@@ -272,7 +272,7 @@ pub fn center_on_object(mask: &ArrayView2<bool>, r: &GraspRect) -> bool {
         row >= 0.0 && col >= 0.0 && mask.get((row as usize, col as usize)).copied().unwrap_or(false)
     };
     let d = r.opening_dir();
-    let reach_px = if r.length.is_finite() { (r.length / 4.0).clamp(0.0, 1e4) } else { 0.0 };
+    let reach_px = if r.length_px.is_finite() { (r.length_px / 4.0).clamp(0.0, 1e4) } else { 0.0 };
     // Steps of at most half a pixel, so that no pixel on the segment is skipped.
     let steps = (2.0 * reach_px).ceil() as i64;
     at(r.x, r.y)

@@ -14,8 +14,8 @@ use grasp_core::{angle_diff_mod_pi, GraspRect, Point};
 /// meaningful ratio, and a degenerate grasp must never count as a match.
 #[inline]
 pub fn rect_iou(a: &GraspRect, b: &GraspRect) -> f64 {
-    let (la, ja) = (a.length.abs(), a.jaw.abs());
-    let (lb, jb) = (b.length.abs(), b.jaw.abs());
+    let (la, ja) = (a.length_px.abs(), a.jaw_px.abs());
+    let (lb, jb) = (b.length_px.abs(), b.jaw_px.abs());
     let area_a = la * ja;
     let area_b = lb * jb;
     if !(area_a > 0.0 && area_b > 0.0) {
@@ -174,7 +174,7 @@ mod tests {
         // A quarter-area rectangle inside, at an awkward angle and position: IoU 0.25 exactly,
         // up to rounding, which must not decide the match.
         let big = GraspRect::new(123.456, 78.9, 0.987, 47.3, 21.1);
-        let quarter = GraspRect::new(big.x, big.y, big.theta, big.length / 2.0, big.jaw / 2.0);
+        let quarter = GraspRect::new(big.x, big.y, big.theta, big.length_px / 2.0, big.jaw_px / 2.0);
         let iou = rect_iou(&big, &quarter);
         assert!((iou - 0.25).abs() < 1e-14, "{iou}");
         assert!(!matches(&big, &quarter, 0.25, 0.1));

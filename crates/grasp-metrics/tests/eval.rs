@@ -10,7 +10,7 @@ fn g(rect: GraspRect, quality: f64) -> Grasp {
 
 /// A 60 x 20 rectangle shifted along its axis by `s` of its length has IoU (1 - s) / (1 + s).
 fn shifted(gt: &GraspRect, s: f64, dtheta_deg: f64) -> GraspRect {
-    GraspRect::new(gt.x + s * gt.length, gt.y, gt.theta + dtheta_deg.to_radians(), gt.length, gt.jaw)
+    GraspRect::new(gt.x + s * gt.length_px, gt.y, gt.theta + dtheta_deg.to_radians(), gt.length_px, gt.jaw_px)
 }
 
 fn gt() -> GraspRect {

@@ -15,11 +15,11 @@ fn pair() -> impl Strategy<Value = (GraspRect, GraspRect)> {
     (rect(), -1.0f64..1.0, -1.0f64..1.0, -2.0f64..2.0, 0.3f64..2.0, 0.3f64..2.0).prop_map(
         |(a, dx, dy, dt, sl, sj)| {
             let b = GraspRect::new(
-                a.x + dx * a.length,
-                a.y + dy * a.length,
+                a.x + dx * a.length_px,
+                a.y + dy * a.length_px,
                 a.theta + dt,
-                a.length * sl,
-                a.jaw * sj,
+                a.length_px * sl,
+                a.jaw_px * sj,
             );
             (a, b)
         },
@@ -51,7 +51,7 @@ proptest! {
         prop_assert!((rect_iou(&a, &a) - 1.0).abs() < 1e-12);
         prop_assert!((polygon_iou(&a.corners(), &a.corners()) - 1.0).abs() < 1e-12);
         // The same grasp turned by pi has the same corners, in another order.
-        let flipped = GraspRect::new(a.x, a.y, a.theta + PI, a.length, a.jaw);
+        let flipped = GraspRect::new(a.x, a.y, a.theta + PI, a.length_px, a.jaw_px);
         prop_assert!((rect_iou(&a, &flipped) - 1.0).abs() < 1e-9);
     }
 
@@ -109,7 +109,7 @@ proptest! {
 
     #[test]
     fn containment_gives_area_ratio(a in rect(), f in 0.05f64..1.0, g in 0.05f64..1.0) {
-        let inner = GraspRect::new(a.x, a.y, a.theta, a.length * f, a.jaw * g);
+        let inner = GraspRect::new(a.x, a.y, a.theta, a.length_px * f, a.jaw_px * g);
         let got = rect_iou(&a, &inner);
         prop_assert!((got - f * g).abs() < 1e-9, "{got} vs {}", f * g);
     }
@@ -122,7 +122,7 @@ proptest! {
     /// collinear) edges, the case that breaks careless clippers.
     #[test]
     fn sliding_along_an_axis(a in rect(), s in 0.0f64..1.2, along_jaw in any::<bool>()) {
-        let (dir, size) = if along_jaw { (a.jaw_dir(), a.jaw) } else { (a.opening_dir(), a.length) };
+        let (dir, size) = if along_jaw { (a.jaw_dir(), a.jaw_px) } else { (a.opening_dir(), a.length_px) };
         let b = a.translated(dir.x * s * size, dir.y * s * size);
         let want = if s >= 1.0 { 0.0 } else { (1.0 - s) / (1.0 + s) };
         let got = rect_iou(&a, &b);

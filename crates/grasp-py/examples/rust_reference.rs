@@ -22,7 +22,7 @@ fn shared_dir() -> PathBuf {
 }
 
 fn rect_row(r: &GraspRect) -> [f64; 5] {
-    [r.x, r.y, r.theta, r.length, r.jaw]
+    [r.x, r.y, r.theta, r.length_px, r.jaw_px]
 }
 
 /// Sums and shapes of the first `n` samples: enough to catch a changed pixel or rectangle.

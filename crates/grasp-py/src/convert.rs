@@ -46,7 +46,7 @@ fn params(a: &ArrayViewD<f64>) -> PyResult<Vec<GraspRect>> {
 /// exactly the rectangles Rust had.
 pub fn rect_from_row(x: f64, y: f64, theta: f64, length: f64, jaw: f64) -> GraspRect {
     if (-FRAC_PI_2..FRAC_PI_2).contains(&theta) {
-        GraspRect { x, y, theta, length, jaw }
+        GraspRect { x, y, theta, length_px: length, jaw_px: jaw }
     } else {
         GraspRect::new(x, y, theta, length, jaw)
     }
@@ -75,7 +75,7 @@ pub fn one_rect(a: &ArrayViewD<f64>, what: &str) -> PyResult<GraspRect> {
 pub fn rect_rows(rects: &[GraspRect]) -> ndarray::Array2<f64> {
     let mut out = ndarray::Array2::zeros((rects.len(), 5));
     for (mut row, r) in out.outer_iter_mut().zip(rects) {
-        row.assign(&ndarray::arr1(&[r.x, r.y, r.theta, r.length, r.jaw]));
+        row.assign(&ndarray::arr1(&[r.x, r.y, r.theta, r.length_px, r.jaw_px]));
     }
     out
 }

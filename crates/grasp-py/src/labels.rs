@@ -38,11 +38,11 @@ impl PyGrasp {
     }
     #[getter]
     fn length(&self) -> f64 {
-        self.0.rect.length
+        self.0.rect.length_px
     }
     #[getter]
     fn jaw(&self) -> f64 {
-        self.0.rect.jaw
+        self.0.rect.jaw_px
     }
     #[getter]
     fn quality(&self) -> f64 {
@@ -55,13 +55,13 @@ impl PyGrasp {
     /// `(5,)` `[x, y, theta, length, jaw]`.
     fn rect<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         let r = &self.0.rect;
-        PyArray1::from_slice(py, &[r.x, r.y, r.theta, r.length, r.jaw])
+        PyArray1::from_slice(py, &[r.x, r.y, r.theta, r.length_px, r.jaw_px])
     }
     fn __repr__(&self) -> String {
         let r = &self.0.rect;
         format!(
             "Grasp(x={:.2}, y={:.2}, theta={:.4}, length={:.2}, jaw={:.2}, quality={:.4})",
-            r.x, r.y, r.theta, r.length, r.jaw, self.0.quality
+            r.x, r.y, r.theta, r.length_px, r.jaw_px, self.0.quality
         )
     }
 }

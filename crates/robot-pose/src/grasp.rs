@@ -20,7 +20,7 @@ pub struct ImageGrasp {
 impl ImageGrasp {
     /// The grasp of a detected rectangle (its length is the opening width), depth unknown.
     pub fn from_rect(rect: &grasp_core::GraspRect) -> Self {
-        ImageGrasp { u: rect.x, v: rect.y, theta: rect.theta, width_px: rect.length, depth_m: None }
+        ImageGrasp { u: rect.x, v: rect.y, theta: rect.theta, width_px: rect.length_px, depth_m: None }
     }
 }
 
