@@ -126,10 +126,11 @@ pub(crate) fn bench_dataset(cfg: &BenchTrainConfig) -> Result<(PathBuf, Arc<Cach
     Ok((dir, dataset))
 }
 
-/// The paper's training recipe for `model` at the benchmark's size and batch.
+/// The training recipe of `model` (GR-ConvNet with its binary labels) at the benchmark's size and
+/// batch.
 pub(crate) fn model_config(cfg: &BenchTrainConfig, model: ModelKind) -> TrainConfig {
     let mut tc = TrainConfig::paper(DatasetKind::Cornell);
-    tc.set_model(model);
+    tc.set_model_and_labels(model);
     tc.size = cfg.size;
     tc.batch = cfg.batch;
     tc.workers = cfg.workers;
