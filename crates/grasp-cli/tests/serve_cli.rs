@@ -76,7 +76,7 @@ fn setup() -> &'static Setup {
 
 /// Every error of `doc` against docs/grasps.schema.json.
 fn schema_errors(doc: &Value) -> Vec<String> {
-    let schema: Value = serde_json::from_str(grasp_train::grasps_json::JSON_SCHEMA).unwrap();
+    let schema: Value = serde_json::from_str(grasp_infer::grasps_json::JSON_SCHEMA).unwrap();
     let v = jsonschema::validator_for(&schema).expect("the schema is valid JSON Schema");
     v.iter_errors(doc).map(|e| e.to_string()).collect()
 }

@@ -165,7 +165,7 @@ fn best_guess(cfg: &TrainConfig, eval: &EvalReport) -> Result<EvalReport, Reprod
         split: Some(cfg.data.split),
         top_n: cfg.top_n.max(1),
         precision: Precision::Fp32,
-        device: cfg.device.device().map_err(failed)?,
+        device: cfg.device.device().map_err(|e| failed(e.into()))?,
         options: EvalOptions {
             peak_threshold: Some(grasp_train::BEST_GUESS_THRESHOLD),
             ..EvalOptions::default()

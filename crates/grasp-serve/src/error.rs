@@ -8,7 +8,7 @@ pub enum ServeError {
     #[error("{0}")]
     BadRequest(String),
     #[error(transparent)]
-    Train(#[from] grasp_train::TrainError),
+    Infer(#[from] grasp_infer::InferError),
     #[error(transparent)]
     Pose(#[from] robot_pose::PoseError),
     #[error("{}: {source}", path.display())]

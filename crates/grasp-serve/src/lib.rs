@@ -5,7 +5,7 @@
 //! # Endpoints
 //! - `POST /grasps[?top_n=N]`: `multipart/form-data` with two file fields, `rgb` (a colour PNG)
 //!   and `depth` (aligned to it: a float32 TIFF in metres, or a 16-bit PNG / integer TIFF in
-//!   millimetres), read by `grasp predict`'s own functions ([`grasp_train::read_input`]). 200
+//!   millimetres), read by `grasp predict`'s own functions ([`grasp_infer::read_input`]). 200
 //!   with the schema-1 document (`"command": "serve"`); 400 with `{"error": ...}` for a bad upload.
 //! - `GET /health`: 200 with `{"status": "ok", "schema": 1, "checkpoint": ..., ...}`.
 //!

@@ -1,10 +1,10 @@
 //! The model and calibration a server holds, and one request: an RGB-D upload to ranked grasps
 //! with robot-frame poses. Reading, prediction and poses are `grasp predict`'s own functions
-//! (`grasp_train::read_input`, `grasp_train::predict_input`): this file only moves bytes.
+//! (`grasp_infer::read_input`, `grasp_infer::predict_input`): this file only moves bytes.
 use crate::error::ServeError;
+use grasp_infer::grasps_json::SCHEMA_VERSION;
+use grasp_infer::{Calibration, ModelCheckpoint, PoseFrame, PredictOutput, Predictor, Sources};
 use grasp_net::Precision;
-use grasp_train::grasps_json::SCHEMA_VERSION;
-use grasp_train::{Calibration, Checkpoint, PoseFrame, PredictOutput, Predictor, Sources};
 use robot_pose::PoseConfig;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -71,7 +71,7 @@ impl GraspService {
     /// Opens the checkpoint, builds its inference model and reads the calibration, so that a
     /// broken file fails at start-up rather than on the first request.
     pub fn load(cfg: ServeConfig) -> Result<Self, ServeError> {
-        let ckpt = Checkpoint::open(&cfg.checkpoint)?;
+        let ckpt = ModelCheckpoint::open(&cfg.checkpoint)?;
         let mut predictor = Predictor::from_checkpoint(&ckpt, cfg.device, cfg.precision)?;
         predictor.set_top_n(cfg.top_n);
         let calibration = Calibration {
@@ -131,7 +131,7 @@ impl GraspService {
         std::fs::write(&depth_path, &up.depth).map_err(|e| ServeError::io(&depth_path, e))?;
         // A file that cannot be read is the upload's fault; the message names the upload, not
         // the temporary file the client never saw.
-        let input = grasp_train::read_input(&rgb_path, &depth_path).map_err(|e| {
+        let input = grasp_infer::read_input(&rgb_path, &depth_path).map_err(|e| {
             let named = |msg: String, path: &Path, field: &str, name: &str| {
                 msg.replace(&path.display().to_string(), &format!("{field} upload {name:?}"))
             };
@@ -146,7 +146,7 @@ impl GraspService {
         };
         let mut p = self.predictor.lock().unwrap_or_else(|e| e.into_inner());
         p.set_top_n(top_n.unwrap_or(self.cfg.top_n));
-        let (out, _) = grasp_train::predict_input(&p, &input, Some(&self.frame), sources)?;
+        let (out, _) = grasp_infer::predict_input(&p, &input, Some(&self.frame), sources)?;
         Ok(out)
     }
 }

@@ -9,27 +9,17 @@ use crate::adam::Adam;
 use crate::ckfiles;
 use crate::config::TrainConfig;
 use crate::error::{Result, TrainError};
-use crate::fsutil::{fault_point, file_hash, read_json, write_json, write_via_temp};
+use crate::fsutil::{fault_point, read_json, write_json, write_via_temp};
 use crate::schedule::Plateau;
 use grasp_dataset::CropConfig;
+use grasp_infer::checkpoint::{checked_file, ModelCheckpoint};
+pub use grasp_infer::checkpoint::{code_version, load_weights, sidecar_path, FORMAT_VERSION};
+use grasp_infer::files::file_hash;
 use grasp_labels::{DecodeConfig, EncodeConfig};
 use grasp_net::{GraspModel, NetConfig};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use tch::{nn::VarStore, Device, Tensor};
-
-/// Version of the sidecar layout.
-pub const FORMAT_VERSION: u32 = 1;
-
-/// The code that wrote a checkpoint: the crate version, plus `git describe` when the build had
-/// `GRASP_GIT_DESCRIBE` set (xtask sets it).
-pub fn code_version() -> String {
-    match option_env!("GRASP_GIT_DESCRIBE") {
-        Some(g) if !g.is_empty() => format!("{} ({g})", env!("CARGO_PKG_VERSION")),
-        _ => env!("CARGO_PKG_VERSION").to_string(),
-    }
-}
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CheckpointMeta {
@@ -59,22 +49,6 @@ pub struct CheckpointMeta {
     pub created_unix_s: u64,
 }
 
-/// The sidecar of a checkpoint given as its `.safetensors`, its `.json`, a `checkpoints` folder
-/// or a run folder (the last two mean `best`).
-pub fn sidecar_path(path: &Path) -> PathBuf {
-    if path.is_dir() {
-        let inner = path.join("checkpoints");
-        let dir = if inner.is_dir() { inner } else { path.to_path_buf() };
-        return dir.join("best.json");
-    }
-    // `last.g000003.optim.safetensors`, `best.safetensors` and `best.json` all mean `best.json`.
-    let file = path.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
-    match ckfiles::checkpoint_name(&file) {
-        Some(name) => path.with_file_name(format!("{name}.json")),
-        None => path.with_extension("json"),
-    }
-}
-
 fn named_cpu(vs: &VarStore) -> Vec<(String, Tensor)> {
     let mut v: Vec<(String, Tensor)> = vs
         .variables()
@@ -87,7 +61,7 @@ fn named_cpu(vs: &VarStore) -> Vec<(String, Tensor)> {
 
 fn write_tensors(path: &Path, tensors: &[(String, Tensor)]) -> Result<String> {
     write_via_temp(path, |tmp| Tensor::write_safetensors(tensors, tmp).map_err(TrainError::from))?;
-    file_hash(path)
+    Ok(file_hash(path)?)
 }
 
 /// Saves checkpoint `name` into `dir` as one unit (see the module doc): the tensors of a new
@@ -125,113 +99,36 @@ pub fn save(
     Ok(sidecar)
 }
 
-/// A checkpoint's sidecar and the paths of its files, checked against their hashes.
+/// A checkpoint's sidecar and the paths of its files, checked against their hashes; `model` is
+/// what inference reads of it (`grasp_infer`).
 #[derive(Clone, Debug)]
 pub struct Checkpoint {
     pub meta: CheckpointMeta,
+    pub model: ModelCheckpoint,
     pub sidecar: PathBuf,
     pub weights: PathBuf,
     pub optimizer: Option<PathBuf>,
 }
 
 impl Checkpoint {
-    /// Reads the sidecar of `path` (see [`sidecar_path`]) and checks that the tensor files exist
-    /// and are the ones it was written with.
+    /// Reads the sidecar of `path` (see [`sidecar_path`]) as inference does
+    /// ([`ModelCheckpoint::open`]: settings and weights checked), then its training parts, and
+    /// checks the optimizer file it names.
     pub fn open(path: &Path) -> Result<Self> {
-        let sidecar = sidecar_path(path);
-        if !sidecar.is_file() {
-            return Err(TrainError::checkpoint(
-                &sidecar,
-                format!(
-                    "missing checkpoint sidecar (expected the JSON written beside {} by `grasp train`)",
-                    path.display()
-                ),
-            ));
-        }
-        let meta: CheckpointMeta = read_json(&sidecar, "checkpoint sidecar")?;
-        if meta.format_version != FORMAT_VERSION {
-            return Err(TrainError::checkpoint(
-                &sidecar,
-                format!(
-                    "format_version {} is not supported (expected {FORMAT_VERSION})",
-                    meta.format_version
-                ),
-            ));
-        }
-        // Checked before any tensor is touched: an edited sidecar must not reach libtorch.
-        crate::predictor::check_settings(&meta.net, &meta.crop, meta.config.input, &meta.decode).map_err(
-            |e| TrainError::checkpoint(&sidecar, format!("the sidecar's settings do not fit together: {e}")),
-        )?;
-        let dir = sidecar.parent().unwrap_or(Path::new(".")).to_path_buf();
-        let check = |file: &str, hash: &str, what: &str| -> Result<PathBuf> {
-            let p = dir.join(file);
-            if !p.is_file() {
-                return Err(TrainError::checkpoint(
-                    &p,
-                    format!("missing {what} file named by {}", sidecar.display()),
-                ));
-            }
-            let got = file_hash(&p)?;
-            if got != hash {
-                return Err(TrainError::checkpoint(
-                    &p,
-                    format!(
-                        "{what} file does not match its sidecar {} (hash {got}, expected {hash}): it was \
-                         changed, truncated or written by an interrupted save",
-                        sidecar.display()
-                    ),
-                ));
-            }
-            Ok(p)
-        };
-        let weights = check(&meta.weights_file, &meta.weights_hash, "weights")?;
+        let model = ModelCheckpoint::open(path)?;
+        let meta: CheckpointMeta = read_json(&model.sidecar, "checkpoint sidecar")?;
         let optimizer = match (&meta.optimizer_file, &meta.optimizer_hash) {
-            (Some(f), Some(h)) => Some(check(f, h, "optimizer state")?),
+            (Some(f), Some(h)) => Some(checked_file(&model.sidecar, f, h, "optimizer state")?),
             _ => None,
         };
-        Ok(Self { meta, sidecar, weights, optimizer })
+        let (sidecar, weights) = (model.sidecar.clone(), model.weights.clone());
+        Ok(Self { meta, model, sidecar, weights, optimizer })
     }
 
     /// Builds the network the checkpoint was trained with and loads its weights.
     pub fn load_model(&self, device: Device) -> Result<(VarStore, Box<dyn GraspModel>)> {
-        let mut vs = VarStore::new(device);
-        let net = grasp_net::try_build(&vs.root(), &self.meta.net)?;
-        load_weights(&mut vs, &self.weights)?;
-        Ok((vs, net))
+        Ok(self.model.load_model(device)?)
     }
-}
-
-/// Reads a safetensors file into `vs`: every variable of `vs` must be in the file with its shape,
-/// and the file must hold nothing else; otherwise the error lists the missing, unexpected and
-/// wrong-shape keys.
-pub fn load_weights(vs: &mut VarStore, path: &Path) -> Result<()> {
-    let file = Tensor::read_safetensors(path)
-        .map_err(|e| TrainError::checkpoint(path, format!("not a readable safetensors file: {e}")))?;
-    let mut theirs: BTreeMap<String, Tensor> = file.into_iter().collect();
-    let ours = vs.variables();
-    let mut names: Vec<&String> = ours.keys().collect();
-    names.sort();
-    let (mut missing, mut shapes, mut pairs) = (Vec::new(), Vec::new(), Vec::new());
-    for name in names {
-        let mine = &ours[name];
-        match theirs.remove(name) {
-            None => missing.push(name.clone()),
-            Some(t) if t.size() != mine.size() => {
-                shapes.push(format!("{name} (file {:?}, network {:?})", t.size(), mine.size()))
-            }
-            Some(t) => pairs.push((mine.shallow_clone(), t)),
-        }
-    }
-    let unexpected: Vec<String> = theirs.into_keys().collect();
-    if !missing.is_empty() || !unexpected.is_empty() || !shapes.is_empty() {
-        return Err(TrainError::KeyMismatch { path: path.to_path_buf(), missing, unexpected, shapes });
-    }
-    tch::no_grad(|| {
-        for (mut mine, t) in pairs {
-            mine.copy_(&t);
-        }
-    });
-    Ok(())
 }
 
 /// Restores the Adam moments saved beside a `last` checkpoint.

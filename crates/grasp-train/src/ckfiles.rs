@@ -7,29 +7,13 @@
 //! the new one after it. What it can leave behind (temporary files, tensors no sidecar names) is
 //! removed by [`remove_stale`] when the next run starts.
 use crate::error::{Result, TrainError};
+pub use grasp_infer::checkpoint::{checkpoint_name, parse_generation_file};
 use std::path::{Path, PathBuf};
 
 /// The weights (or optimizer) file of generation `generation` of checkpoint `name`.
 pub fn generation_file(name: &str, generation: u64, optimizer: bool) -> String {
     let kind = if optimizer { "optim.safetensors" } else { "safetensors" };
     format!("{name}.g{generation:06}.{kind}")
-}
-
-/// `(name, generation)` of a file named by [`generation_file`], else `None`.
-pub fn parse_generation_file(file: &str) -> Option<(&str, u64)> {
-    let stem = file.strip_suffix(".optim.safetensors").or_else(|| file.strip_suffix(".safetensors"))?;
-    let (name, gen) = stem.rsplit_once(".g")?;
-    let valid = !name.is_empty() && !gen.is_empty() && gen.bytes().all(|b| b.is_ascii_digit());
-    valid.then(|| gen.parse().ok().map(|g| (name, g))).flatten()
-}
-
-/// The checkpoint name a tensor file belongs to: `last.g000003.optim.safetensors` -> `last`,
-/// `best.safetensors` -> `best` (the layout before generations).
-pub fn checkpoint_name(file: &str) -> Option<&str> {
-    parse_generation_file(file)
-        .map(|(n, _)| n)
-        .or_else(|| file.strip_suffix(".optim.safetensors"))
-        .or_else(|| file.strip_suffix(".safetensors"))
 }
 
 fn file_names(dir: &Path) -> Result<Vec<String>> {

@@ -1,8 +1,8 @@
 //! Everything a training run depends on, serialisable: the run's `config.json` and every
 //! checkpoint's sidecar hold one [`TrainConfig`], so a checkpoint can be rebuilt and a run resumed.
-use crate::device::DeviceKind;
 use crate::error::{Result, TrainError};
 use grasp_dataset::{AugmentConfig, CropConfig, CropMode, InputMode};
+use grasp_infer::DeviceKind;
 use grasp_labels::{DecodeConfig, EncodeConfig, LabelMode};
 use grasp_net::{LossConfig, ModelKind, NetConfig, Precision};
 use serde::{Deserialize, Serialize};

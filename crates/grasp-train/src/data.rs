@@ -17,7 +17,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use tch::{Device, Kind, Tensor};
+use tch::{Device, Tensor};
 
 /// Two data sets one after the other (the extra synthetic scenes after the primary set). Ids of
 /// the second get a `synthetic/` prefix so they cannot clash with the first's.
@@ -339,12 +339,7 @@ fn stack3(maps: &[&Array3<f32>]) -> Tensor {
 
 /// `[B, C, S, S]` inputs on `device`.
 pub fn input_tensor(items: &[Item], device: Device) -> Tensor {
-    let (c, h, w) = items[0].input.dim();
-    let mut flat = Vec::with_capacity(items.len() * c * h * w);
-    for it in items {
-        flat.extend(it.input.iter().copied());
-    }
-    Tensor::from_slice(&flat).view([items.len() as i64, c as i64, h as i64, w as i64]).to_device(device)
+    grasp_infer::input_tensor(items.iter().map(|it| &it.input), device)
 }
 
 /// Label tensors per scale (0 = S) on `device` (none for items made without targets).
@@ -393,10 +388,4 @@ pub fn target_tensors(items: &[Item], device: Device) -> Vec<ScaleTargets> {
             }
         })
         .collect()
-}
-
-/// A tensor as a flat `Vec<f32>` (any device, any float kind).
-pub fn to_vec_f32(t: &Tensor) -> Vec<f32> {
-    let t = t.detach().to_device(Device::Cpu).to_kind(Kind::Float).contiguous().view([-1]);
-    Vec::<f32>::try_from(&t).unwrap_or_default()
 }

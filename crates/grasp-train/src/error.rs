@@ -15,12 +15,13 @@ pub enum TrainError {
     Torch(#[from] tch::TchError),
     #[error(transparent)]
     Metrics(#[from] grasp_metrics::MetricsError),
+    /// An inference error without a training counterpart (robot poses, images).
     #[error(transparent)]
-    Pose(#[from] robot_pose::PoseError),
+    Infer(grasp_infer::InferError),
     #[error("invalid configuration: {0}")]
     Config(String),
     /// The weights file does not hold the variables the configured network has.
-    #[error("{}: the checkpoint does not fit the network{}", path.display(), describe_mismatch(missing, unexpected, shapes))]
+    #[error("{}: the checkpoint does not fit the network{}", path.display(), grasp_infer::describe_mismatch(missing, unexpected, shapes))]
     KeyMismatch { path: PathBuf, missing: Vec<String>, unexpected: Vec<String>, shapes: Vec<String> },
     /// A checkpoint that cannot be read as one (truncated, wrong format, files that disagree).
     #[error("{}: {message}", path.display())]
@@ -49,8 +50,6 @@ pub enum TrainError {
     Inference(String),
     #[error("{}: cannot write the plot: {message}", path.display())]
     Plot { path: PathBuf, message: String },
-    #[error("{}: cannot write the image: {message}", path.display())]
-    Image { path: PathBuf, message: String },
 }
 
 impl TrainError {
@@ -63,31 +62,33 @@ impl TrainError {
     }
 }
 
-fn list(what: &str, names: &[String]) -> String {
-    const SHOWN: usize = 12;
-    if names.is_empty() {
-        return String::new();
-    }
-    let mut s = format!(
-        "; {} {what} key(s): {}",
-        names.len(),
-        names.iter().take(SHOWN).cloned().collect::<Vec<_>>().join(", ")
-    );
-    if names.len() > SHOWN {
-        s.push_str(&format!(", ... ({} more)", names.len() - SHOWN));
-    }
-    s
-}
-
-fn describe_mismatch(missing: &[String], unexpected: &[String], shapes: &[String]) -> String {
-    format!("{}{}{}", list("missing", missing), list("unexpected", unexpected), list("wrong-shape", shapes))
-}
-
 pub type Result<T, E = TrainError> = std::result::Result<T, E>;
 
 /// An atomic write's I/O failure is an I/O error of the file it names.
 impl From<grasp_core::atomic::AtomicWriteError> for TrainError {
     fn from(e: grasp_core::atomic::AtomicWriteError) -> Self {
         Self::io(e.path, e.source)
+    }
+}
+
+/// Inference errors keep their kind: a checkpoint that does not fit, a forward pass libtorch
+/// refused, a bad configuration read the same whether training or inference met them.
+impl From<grasp_infer::InferError> for TrainError {
+    fn from(e: grasp_infer::InferError) -> Self {
+        use grasp_infer::InferError as I;
+        match e {
+            I::Io { path, source } => Self::Io { path, source },
+            I::Json { path, message } => Self::Json { path, message },
+            I::Dataset(e) => Self::Dataset(e),
+            I::Net(e) => Self::Net(e),
+            I::Torch(e) => Self::Torch(e),
+            I::Config(m) => Self::Config(m),
+            I::KeyMismatch { path, missing, unexpected, shapes } => {
+                Self::KeyMismatch { path, missing, unexpected, shapes }
+            }
+            I::Checkpoint { path, message } => Self::Checkpoint { path, message },
+            I::Inference(m) => Self::Inference(m),
+            other => Self::Infer(other),
+        }
     }
 }

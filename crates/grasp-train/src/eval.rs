@@ -2,10 +2,13 @@
 //! (every threshold of both sweeps in one pass), and the timing per image.
 use crate::checkpoint::{code_version, Checkpoint};
 use crate::config::{DatasetKind, SplitKind, SynthSpec};
+use crate::data::Item;
 use crate::data::{loader, test_split, ItemMaker};
 use crate::error::{Result, TrainError};
-use crate::predictor::Predictor;
+use grasp_core::Grasp;
+use grasp_dataset::CropTransform;
 use grasp_dataset::{CachedDataset, Dataset, DatasetFormat};
+use grasp_infer::Predictor;
 use grasp_metrics::{EvalSummary, Evaluator, ImageRecord, SweepConfig};
 use grasp_net::Precision;
 use serde::{Deserialize, Serialize};
@@ -89,7 +92,7 @@ pub fn evaluate(
     for batch in ld.epoch(0) {
         let items = batch?;
         let t = Instant::now();
-        let preds = predictor.predict_items(&items)?;
+        let preds = predict_items(predictor, &items)?;
         busy_s += t.elapsed().as_secs_f64();
         images += items.len();
         for (item, p) in items.iter().zip(&preds) {
@@ -133,7 +136,7 @@ pub struct EvalRequest {
 /// Opens the checkpoint and the data set and evaluates; fills in the context fields.
 pub fn evaluate_checkpoint(req: &EvalRequest) -> Result<(EvalOutcome, Checkpoint)> {
     let ckpt = Checkpoint::open(&req.checkpoint)?;
-    let mut predictor = Predictor::from_checkpoint(&ckpt, req.device, req.precision)?;
+    let mut predictor = Predictor::from_checkpoint(&ckpt.model, req.device, req.precision)?;
     predictor.set_top_n(req.top_n);
     if let Some(t) = req.options.peak_threshold {
         predictor.decode.threshold = t;
@@ -190,4 +193,21 @@ fn synthetic_dir_of(ckpt: &Checkpoint) -> Result<PathBuf> {
 pub fn synthetic_eval_set(dir: &Path, spec: &SynthSpec) -> Result<Box<dyn Dataset>> {
     crate::data::ensure_synthetic(dir, spec)?;
     Ok(grasp_dataset::open(DatasetFormat::Cornell, dir)?)
+}
+
+/// Grasps (original pixels) of prepared items, batched as given.
+pub fn predict_items(predictor: &Predictor, items: &[Item]) -> Result<Vec<Vec<Grasp>>> {
+    let x = crate::data::input_tensor(items, predictor.device);
+    let transforms: Vec<&CropTransform> = items.iter().map(|it| &it.transform).collect();
+    Ok(predictor.predict_batch(&x, &transforms)?)
+}
+
+/// The weights of a training var store with the run's crop, input and decoding settings.
+pub fn training_predictor(
+    vs: &tch::nn::VarStore,
+    cfg: &crate::TrainConfig,
+    device: Device,
+    precision: Precision,
+) -> Result<Predictor> {
+    Ok(Predictor::new(vs, &cfg.net, cfg.crop_config(), cfg.input, cfg.decode_config(), device, precision)?)
 }

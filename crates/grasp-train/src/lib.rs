@@ -1,5 +1,7 @@
 //! Training and evaluation loops: data pipeline to tensors, optimiser and schedule, atomic
 //! checkpoints with resume, evaluation with the sweeps of `grasp-metrics`, reports and plots.
+//! Running a trained network (prediction, robot poses, export) is `grasp-infer`'s; evaluation
+//! uses its [`grasp_infer::Predictor`].
 //!
 //! # Library use
 //! ```no_run
@@ -41,20 +43,14 @@ pub mod ckfiles;
 mod config;
 pub mod cv;
 pub mod data;
-mod device;
 pub mod engine;
 mod error;
 pub mod eval;
-pub mod export;
 mod fsutil;
-pub mod grasps_json;
 pub mod grconvnet_import;
-mod guard;
 pub mod layout;
 pub mod log;
 pub mod plots;
-pub mod predict;
-pub mod predictor;
 pub mod report;
 mod run_eval;
 mod runlock;
@@ -68,21 +64,16 @@ pub use config::{
     TrainConfig,
 };
 pub use cv::{cross_validate, CvOutcome, FoldResult};
-pub use device::DeviceKind;
 pub use error::{Result, TrainError};
 pub use eval::{
-    evaluate, evaluate_checkpoint, EvalOptions, EvalOutcome, EvalReport, EvalRequest, BEST_GUESS_THRESHOLD,
+    evaluate, evaluate_checkpoint, predict_items, training_predictor, EvalOptions, EvalOutcome, EvalReport,
+    EvalRequest, BEST_GUESS_THRESHOLD,
 };
-pub use export::{export, ExportInfo};
 #[doc(hidden)]
 pub use fsutil::set_fault_hook;
+pub use grasp_infer::DeviceKind;
 pub use layout::RunLayout;
 pub use log::EpochRecord;
-pub use predict::{
-    predict_files, predict_input, read_input, Calibration, PoseFrame, PredictOutput, PredictRequest,
-    RgbdInput, Sources,
-};
-pub use predictor::Predictor;
 pub use train::{
     train, train_with, BatchProgress, RunInfo, Silent, TrainObserver, TrainOptions, TrainOutcome,
 };

@@ -52,12 +52,11 @@ fn render(
     write_png(path, size, buf)
 }
 
-pub(crate) fn write_png(path: &Path, size: (u32, u32), rgb: Vec<u8>) -> Result<()> {
-    grasp_dataset::io::check_png_name(path)?;
-    let img = image::RgbImage::from_raw(size.0, size.1, rgb).ok_or_else(|| perr(path, "buffer size"))?;
-    let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .map_err(|e| perr(path, e))?;
+fn write_png(path: &Path, size: (u32, u32), rgb: Vec<u8>) -> Result<()> {
+    let bytes = grasp_infer::files::png_bytes(path, size, rgb).map_err(|e| match e {
+        grasp_infer::InferError::Image { message, .. } => perr(path, message),
+        other => other.into(),
+    })?;
     crate::fsutil::write_bytes(path, &bytes)
 }
 

@@ -9,7 +9,7 @@ use crate::error::Result;
 use crate::eval::{evaluate, EvalOptions, EvalReport};
 use crate::layout::RunLayout;
 use crate::log::EpochRecord;
-use crate::predictor::{OutputMaps, Predictor};
+use grasp_infer::{OutputMaps, Predictor};
 use grasp_metrics::{Evaluator, SweepConfig};
 use serde::Serialize;
 use std::path::PathBuf;
@@ -38,8 +38,10 @@ pub(crate) fn validate(
         n += items.len();
         let maps = OutputMaps::new(&out);
         for (b, item) in items.iter().enumerate() {
-            let grasps =
-                crate::predictor::to_original(&maps.decode(b, cfg.net.model, &decode)?, &item.transform);
+            let grasps = grasp_infer::predictor::to_original(
+                &maps.decode(b, cfg.net.model, &decode)?,
+                &item.transform,
+            );
             evaluator.add_image(&item.id, &grasps, &item.gts, item.mask.as_ref().map(|m| m.view()));
         }
     }
@@ -81,7 +83,7 @@ pub(crate) fn final_evaluation(
 ) -> Result<(EvalReport, PathBuf, Vec<PathBuf>)> {
     let ck = Checkpoint::open(&layout.best())?;
     // fp32 inference whatever the training precision: the report states the model's accuracy.
-    let predictor = Predictor::from_checkpoint(&ck, device, grasp_net::Precision::Fp32)?;
+    let predictor = Predictor::from_checkpoint(&ck.model, device, grasp_net::Precision::Fp32)?;
     let (indices, part) = if data.split.test.is_empty() {
         (data.split.val.clone(), "validation part (no test part: train_fraction 1)")
     } else {

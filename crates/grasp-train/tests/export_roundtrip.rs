@@ -1,10 +1,11 @@
 //! The exported TorchScript module, loaded back through libtorch, gives our network's outputs.
 mod common;
 
-use grasp_train::export::{
+use grasp_infer::export::{
     export, full_scale_stack, inference_model, output_channels, run_module, sidecar_of,
 };
-use grasp_train::{train, Checkpoint};
+use grasp_infer::ModelCheckpoint;
+use grasp_train::train;
 use tch::{Device, Kind, Tensor};
 
 #[test]
@@ -19,7 +20,7 @@ fn exported_module_matches_the_network() {
         let module = dir.path().join(format!("{name}.pt"));
         let info = export(&out.best_checkpoint, &module).unwrap();
         assert!(sidecar_of(&module).is_file());
-        let ck = Checkpoint::open(&out.best_checkpoint).unwrap();
+        let ck = ModelCheckpoint::open(&out.best_checkpoint).unwrap();
         let ours = inference_model(&ck).unwrap();
         tch::manual_seed(3);
         // Random values, unlike the zeros it was traced with (tracing fixes the shape, not values).

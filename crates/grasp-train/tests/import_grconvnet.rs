@@ -2,11 +2,12 @@
 //! with the provisioned PyTorch: `python/official_grconvnet.py`) import into checkpoints
 //! that give PyTorch's outputs; wrong keys and shapes are named.
 use grasp_dataset::InputMode;
+use grasp_infer::Predictor;
 use grasp_net::Precision;
 use grasp_train::grconvnet_import::{
     import_grconvnet, python_command, read_torch_file, torch_python_path, ImportRequest,
 };
-use grasp_train::{Checkpoint, Predictor};
+use grasp_train::Checkpoint;
 use std::path::Path;
 use tch::{Device, Tensor};
 
@@ -58,7 +59,7 @@ fn pickled_model_and_state_dict_import_and_give_pytorchs_outputs() {
         assert_eq!(ck.meta.decode.width_max_px, 112.0, "decodes with the training scale S/2");
         // The training graph in eval mode, and the inference path eval/predict use (folded BN).
         let (_vs, net) = ck.load_model(Device::Cpu).unwrap();
-        let fast = Predictor::from_checkpoint(&ck, Device::Cpu, Precision::Fp32).unwrap();
+        let fast = Predictor::from_checkpoint(&ck.model, Device::Cpu, Precision::Fp32).unwrap();
         for got in [net.forward_t(x, false), fast.forward(x)] {
             let s = got.full();
             let pairs = [

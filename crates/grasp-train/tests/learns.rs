@@ -6,8 +6,8 @@ use grasp_metrics::SweepConfig;
 use grasp_net::Precision;
 use grasp_train::data::prepare;
 use grasp_train::{
-    evaluate, evaluate_checkpoint, train, Checkpoint, DatasetKind, EvalOptions, EvalRequest, Predictor,
-    TrainConfig, BEST_GUESS_THRESHOLD,
+    evaluate, evaluate_checkpoint, train, Checkpoint, DatasetKind, EvalOptions, EvalRequest, TrainConfig,
+    BEST_GUESS_THRESHOLD,
 };
 use tch::Device;
 
@@ -15,7 +15,7 @@ use tch::Device;
 /// run's data set.
 fn success(cfg: &TrainConfig, vs: &tch::nn::VarStore) -> f64 {
     let data = prepare(cfg, &cfg.out).unwrap();
-    let mut p = Predictor::from_training(vs, cfg, Device::Cpu, Precision::Fp32).unwrap();
+    let mut p = grasp_train::training_predictor(vs, cfg, Device::Cpu, Precision::Fp32).unwrap();
     p.set_top_n(3);
     let n = grasp_dataset::Dataset::len(data.dataset.as_ref());
     let opts = EvalOptions {

@@ -3,7 +3,8 @@
 mod common;
 
 use grasp_net::{ModelKind, NetConfig, Precision};
-use grasp_train::checkpoint::load_weights;
+use grasp_infer::checkpoint::load_weights;
+use grasp_infer::InferError;
 use grasp_train::{train, train_with, Checkpoint, Silent, TrainError, TrainOptions};
 use std::collections::BTreeMap;
 use tch::{nn::VarStore, Device, Kind, Tensor};
@@ -69,7 +70,7 @@ fn damaged_and_mismatched_checkpoints_are_refused_with_the_reason() {
     let _net = grasp_net::build(&vs.root(), &NetConfig::for_model(ModelKind::GrConvNet, 4));
     let e = load_weights(&mut vs, &ck.weights).unwrap_err();
     match &e {
-        TrainError::KeyMismatch { missing, unexpected, .. } => {
+        InferError::KeyMismatch { missing, unexpected, .. } => {
             assert!(missing.iter().any(|k| k == "conv1.weight"), "{missing:?}");
             assert!(unexpected.iter().any(|k| k.starts_with("res5.conv2.offset")), "{unexpected:?}");
         }

@@ -1,8 +1,8 @@
 //! `grasp bench-infer`: inference time per image at batch 1, and the decode time.
+use grasp_infer::OutputMaps;
 use grasp_labels::DecodeConfig;
 use grasp_net::bench::{bench_infer, BenchConfig};
 use grasp_net::{InferenceOptions, Layout, ModelKind, NetOutput, Precision};
-use grasp_train::predictor::OutputMaps;
 
 use super::model_info::ModelArgs;
 

@@ -1,4 +1,4 @@
-//! `grasp export`: a TorchScript module traced from a checkpoint (library: `grasp_train::export`).
+//! `grasp export`: a TorchScript module traced from a checkpoint (library: `grasp_infer::export`).
 use anyhow::{Context, Result};
 use std::path::PathBuf;
 
@@ -15,7 +15,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let info = grasp_train::export(&a.checkpoint, &a.out)
+    let info = grasp_infer::export(&a.checkpoint, &a.out)
         .with_context(|| format!("exporting {}", a.checkpoint.display()))?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&info)?);
@@ -28,7 +28,7 @@ pub fn run(a: Args) -> Result<()> {
         info.input_channels,
         info.outputs.join(", ")
     );
-    println!("description: {}", grasp_train::export::sidecar_of(&a.out).display());
+    println!("description: {}", grasp_infer::export::sidecar_of(&a.out).display());
     println!("python: m = torch.jit.load({:?}); outputs = m(x)", info.module);
     Ok(())
 }

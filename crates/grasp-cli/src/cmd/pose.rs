@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use super::predict::DepthKindArg;
 use anyhow::{Context, Result};
-use grasp_train::grasps_json::{PoseReport, PoseSources};
+use grasp_infer::grasps_json::{PoseReport, PoseSources};
 use robot_pose::{
     load_robot_from_camera, load_robot_from_camera_eye_in_hand, poses_for_grasps, CameraIntrinsics,
     DepthImage, GripperPose, ImageGrasp, PoseConfig,

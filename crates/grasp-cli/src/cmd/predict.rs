@@ -1,8 +1,8 @@
 //! `grasp predict`: grasps of one RGB-D image in original pixels, an overlay image, and with
-//! calibration each grasp's gripper pose in the robot frame (library: `grasp_train::predict_files`).
+//! calibration each grasp's gripper pose in the robot frame (library: `grasp_infer::predict_files`).
 use anyhow::{Context, Result};
+use grasp_infer::{Calibration, DeviceKind, PredictRequest};
 use grasp_net::Precision;
-use grasp_train::{Calibration, DeviceKind, PredictRequest};
 use robot_pose::DepthKind;
 use std::path::PathBuf;
 
@@ -59,7 +59,7 @@ pub fn run(a: Args) -> Result<()> {
         (Some(c), Some(t)) => Some(Calibration {
             camera_info: c.clone(),
             robot_from_camera: t.clone(),
-            pose: grasp_train::predict::pose_config(a.depth_kind.kind()),
+            pose: grasp_infer::predict::pose_config(a.depth_kind.kind()),
         }),
         _ => None,
     };
@@ -74,7 +74,7 @@ pub fn run(a: Args) -> Result<()> {
         calibration,
     };
     let out =
-        grasp_train::predict_files(&req).with_context(|| format!("predicting on {}", a.rgb.display()))?;
+        grasp_infer::predict_files(&req).with_context(|| format!("predicting on {}", a.rgb.display()))?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(());

@@ -1,9 +1,9 @@
 //! `grasp serve`: ranked grasps with robot-frame poses over HTTP (library: `grasp_serve`).
 use super::predict::DepthKindArg;
 use anyhow::{Context, Result};
+use grasp_infer::DeviceKind;
 use grasp_net::Precision;
 use grasp_serve::{GraspService, ServeConfig};
-use grasp_train::DeviceKind;
 use std::io::Write;
 use std::net::{IpAddr, SocketAddr};
 use std::path::PathBuf;
@@ -53,7 +53,7 @@ impl ServiceArgs {
         }
         let cfg = ServeConfig {
             // The pose settings of `grasp predict` with a calibration.
-            pose: grasp_train::predict::pose_config(self.depth_kind.kind()),
+            pose: grasp_infer::predict::pose_config(self.depth_kind.kind()),
             top_n: self.top_n.max(1),
             device: self.device.device()?,
             precision: self.precision,

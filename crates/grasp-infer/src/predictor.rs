@@ -1,14 +1,13 @@
 //! A trained network with the settings to use it: crop, input channels and decoding. Turns
 //! samples (or prepared items) into grasps in the pixels of the original image.
-use crate::checkpoint::Checkpoint;
-use crate::config::TrainConfig;
-use crate::data::{input_tensor, to_vec_f32, Item};
-use crate::error::Result;
+use crate::checkpoint::ModelCheckpoint;
+use crate::error::{InferError, Result};
+use crate::maps::OutputMaps;
 use grasp_core::Grasp;
 use grasp_dataset::{test_crop, write_input, CropConfig, CropTransform, InputMode, Sample};
-use grasp_labels::{try_decode, try_decode_cos_sin, DecodeConfig};
+use grasp_labels::DecodeConfig;
 use grasp_net::{InferenceModel, ModelKind, NetConfig, NetOutput, Precision};
-use ndarray::{Array2, Array3, ArrayView2, ArrayView3};
+use ndarray::{Array2, Array3};
 use tch::{nn::VarStore, Device};
 
 pub struct Predictor {
@@ -42,21 +41,11 @@ pub struct SamplePrediction {
 }
 
 impl Predictor {
-    /// The network of a checkpoint (see [`Checkpoint::open`]) on `device` at `precision`.
-    pub fn from_checkpoint(ckpt: &Checkpoint, device: Device, precision: Precision) -> Result<Self> {
+    /// The network of a checkpoint (see [`ModelCheckpoint::open`]) on `device` at `precision`.
+    pub fn from_checkpoint(ckpt: &ModelCheckpoint, device: Device, precision: Precision) -> Result<Self> {
         let (vs, _net) = ckpt.load_model(device)?;
         let m = &ckpt.meta;
         Self::new(&vs, &m.net, m.crop, m.config.input, m.decode.clone(), device, precision)
-    }
-
-    /// The weights of a training var store with the run's settings.
-    pub fn from_training(
-        vs: &VarStore,
-        cfg: &TrainConfig,
-        device: Device,
-        precision: Precision,
-    ) -> Result<Self> {
-        Self::new(vs, &cfg.net, cfg.crop_config(), cfg.input, cfg.decode_config(), device, precision)
     }
 
     pub fn new(
@@ -86,18 +75,19 @@ impl Predictor {
     }
 
     /// The forward pass and the maps on the CPU, a libtorch error returned as
-    /// [`crate::TrainError::Inference`] (no C++ stack on screen).
-    pub(crate) fn output_maps(&self, x: &tch::Tensor) -> Result<OutputMaps> {
-        crate::guard::catch_torch(|| OutputMaps::new(&self.forward(x))).map_err(crate::TrainError::Inference)
+    /// [`InferError::Inference`] (no C++ stack on screen).
+    pub fn output_maps(&self, x: &tch::Tensor) -> Result<OutputMaps> {
+        crate::guard::catch_torch(|| OutputMaps::new(&self.forward(x))).map_err(InferError::Inference)
     }
 
-    /// Grasps (original pixels) of prepared items, batched as given.
-    pub fn predict_items(&self, items: &[Item]) -> Result<Vec<Vec<Grasp>>> {
-        let maps = self.output_maps(&input_tensor(items, self.device))?;
-        items
+    /// Grasps (original pixels) of a batch `x` of prepared inputs (`N x C x S x S`, see
+    /// [`crate::maps::input_tensor`]), one crop transform per image.
+    pub fn predict_batch(&self, x: &tch::Tensor, transforms: &[&CropTransform]) -> Result<Vec<Vec<Grasp>>> {
+        let maps = self.output_maps(&x.to_device(self.device))?;
+        transforms
             .iter()
             .enumerate()
-            .map(|(b, it)| Ok(to_original(&maps.decode(b, self.net.model, &self.decode)?, &it.transform)))
+            .map(|(b, t)| Ok(to_original(&maps.decode(b, self.net.model, &self.decode)?, t)))
             .collect()
     }
 
@@ -128,7 +118,7 @@ pub fn check_settings(
     input: InputMode,
     decode: &DecodeConfig,
 ) -> Result<()> {
-    let bad = |m: String| Err(crate::error::TrainError::Config(m));
+    let bad = |m: String| Err(InferError::Config(m));
     net.validate()?;
     crop.validate()?;
     net.check_input_size(crop.size_px as i64)?;
@@ -159,73 +149,6 @@ pub fn to_original(grasps: &[Grasp], t: &CropTransform) -> Vec<Grasp> {
     grasps.iter().map(|g| Grasp { rect: t.rect_to_original(&g.rect), quality: g.quality }).collect()
 }
 
-/// The full-scale maps of a batch output, copied to host memory once.
-pub struct OutputMaps {
-    batch: usize,
-    h: usize,
-    w: usize,
-    k: usize,
-    quality: Vec<f32>,
-    angle: Option<Vec<f32>>,
-    cos2: Option<Vec<f32>>,
-    sin2: Option<Vec<f32>>,
-    width: Vec<f32>,
-}
-
-impl OutputMaps {
-    pub fn new(out: &NetOutput) -> Self {
-        let full = out.full();
-        let size = full.quality.size();
-        let (batch, h, w) = (size[0] as usize, size[2] as usize, size[3] as usize);
-        let k = full.angle.as_ref().map_or(0, |a| a.size()[1] as usize);
-        Self {
-            batch,
-            h,
-            w,
-            k,
-            quality: to_vec_f32(&full.quality),
-            angle: full.angle.as_ref().map(to_vec_f32),
-            cos2: full.cos2.as_ref().map(to_vec_f32),
-            sin2: full.sin2.as_ref().map(to_vec_f32),
-            width: to_vec_f32(&full.width),
-        }
-    }
-
-    pub fn len(&self) -> usize {
-        self.batch
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.batch == 0
-    }
-
-    fn plane<'a>(&self, v: &'a [f32], b: usize) -> ArrayView2<'a, f32> {
-        let n = self.h * self.w;
-        ArrayView2::from_shape((self.h, self.w), &v[b * n..(b + 1) * n]).expect("map shape")
-    }
-
-    pub fn quality(&self, b: usize) -> ArrayView2<'_, f32> {
-        self.plane(&self.quality, b)
-    }
-
-    /// Grasps of batch element `b` in the pixels of the network crop, best first.
-    pub fn decode(&self, b: usize, model: ModelKind, cfg: &DecodeConfig) -> Result<Vec<Grasp>> {
-        let q = self.quality(b);
-        let w = self.plane(&self.width, b);
-        let grasps = match (model, &self.angle, &self.cos2, &self.sin2) {
-            (ModelKind::Paper, Some(a), _, _) => {
-                let n = self.k * self.h * self.w;
-                let angle = ArrayView3::from_shape((self.k, self.h, self.w), &a[b * n..(b + 1) * n])
-                    .expect("angle shape");
-                try_decode(q, angle, w, cfg)
-            }
-            (_, _, Some(c), Some(s)) => try_decode_cos_sin(q, self.plane(c, b), self.plane(s, b), w, cfg),
-            _ => return Err(crate::TrainError::Config("the network output has no angle maps".into())),
-        };
-        grasps.map_err(|e| crate::TrainError::Config(format!("decoding the network output: {e}")))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -246,7 +169,7 @@ mod tests {
         let p = predictor(InputMode::Rgbd, 32, 18).unwrap();
         let x = tch::Tensor::zeros([1, 3, 32, 32], (tch::Kind::Float, Device::Cpu));
         let e = p.output_maps(&x).err().expect("3 channels into a 4-channel net must fail");
-        assert!(matches!(e, crate::TrainError::Inference(_)), "{e}");
+        assert!(matches!(e, InferError::Inference(_)), "{e}");
         assert!(!e.to_string().contains('\n'), "{e}");
     }
 

@@ -1,5 +1,5 @@
 //! Where a command runs: `--device` and the `device` of saved configurations.
-use crate::error::{Result, TrainError};
+use crate::error::{InferError, Result};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::str::FromStr;
 
@@ -17,7 +17,7 @@ impl DeviceKind {
     pub fn device(self) -> Result<tch::Device> {
         grasp_net::check_device(self.unchecked())
             // "--device cuda:1: libtorch sees 0 CUDA device(s) (check `grasp doctor`)".
-            .map_err(|e| TrainError::Config(format!("--{e} (check `grasp doctor`)")))
+            .map_err(|e| InferError::Config(format!("--{e} (check `grasp doctor`)")))
     }
 
     fn unchecked(self) -> tch::Device {
@@ -35,7 +35,7 @@ impl std::fmt::Display for DeviceKind {
 }
 
 impl FromStr for DeviceKind {
-    type Err = TrainError;
+    type Err = InferError;
     fn from_str(s: &str) -> Result<Self> {
         match grasp_net::parse_device_name(s)? {
             tch::Device::Cuda(i) => Ok(DeviceKind::Cuda(i)),

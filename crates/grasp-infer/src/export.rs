@@ -6,8 +6,8 @@
 //! tensor `[N, C_out, S, S]`, the full-scale maps stacked on the channels: quality, then the K
 //! angle-class scores (paper net) or cos 2theta and sin 2theta (GR-ConvNet), then width. A JSON
 //! file beside the module (`model.pt.json`) says the same for programs.
-use crate::checkpoint::Checkpoint;
-use crate::error::{Result, TrainError};
+use crate::checkpoint::ModelCheckpoint;
+use crate::error::{InferError, Result};
 use grasp_net::{InferenceModel, InferenceOptions, NetOutput, Precision};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -53,7 +53,7 @@ pub fn output_channels(out: &NetOutput) -> Vec<String> {
 }
 
 /// The inference model of a checkpoint, as traced (fp32 on the CPU).
-pub fn inference_model(ckpt: &Checkpoint) -> Result<InferenceModel> {
+pub fn inference_model(ckpt: &ModelCheckpoint) -> Result<InferenceModel> {
     let (vs, _) = ckpt.load_model(Device::Cpu)?;
     Ok(InferenceModel::with_options(
         &vs,
@@ -65,7 +65,7 @@ pub fn inference_model(ckpt: &Checkpoint) -> Result<InferenceModel> {
 /// Traces the checkpoint's network and saves the module at `out` (atomically) and its
 /// description at `out` + `.json`.
 pub fn export(checkpoint: &Path, out: &Path) -> Result<ExportInfo> {
-    let ckpt = Checkpoint::open(checkpoint)?;
+    let ckpt = ModelCheckpoint::open(checkpoint)?;
     let model = inference_model(&ckpt)?;
     let meta = &ckpt.meta;
     let shape = [1, meta.net.input_channels, meta.crop.size_px as i64, meta.crop.size_px as i64];
@@ -75,7 +75,7 @@ pub fn export(checkpoint: &Path, out: &Path) -> Result<ExportInfo> {
     let module = tch::no_grad(|| {
         CModule::create_by_tracing("GraspNet", "forward", &[example.shallow_clone()], &mut closure)
     })?;
-    crate::fsutil::write_via_temp(out, |tmp| module.save(tmp).map_err(TrainError::from))?;
+    crate::files::write_via_temp(out, |tmp| module.save(tmp).map_err(InferError::from), |_| {})?;
     let info = ExportInfo {
         module: out.display().to_string(),
         checkpoint: ckpt.sidecar.display().to_string(),
@@ -90,7 +90,8 @@ pub fn export(checkpoint: &Path, out: &Path) -> Result<ExportInfo> {
         decode: meta.decode.clone(),
         code_version: crate::checkpoint::code_version(),
     };
-    crate::fsutil::write_json(&sidecar_of(out), &info)?;
+    let sidecar = sidecar_of(out);
+    crate::files::write_bytes(&sidecar, crate::files::json_text(&sidecar, &info)?.as_bytes(), |_| {})?;
     Ok(info)
 }
 

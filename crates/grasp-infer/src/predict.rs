@@ -1,12 +1,12 @@
 //! `grasp predict`: grasps of one RGB-D image in original pixels, optionally with the gripper
 //! pose of each in the robot's frame (robot-pose), and the overlay image (fig. 12 style).
-use crate::checkpoint::Checkpoint;
-use crate::error::{Result, TrainError};
+use crate::checkpoint::ModelCheckpoint;
+use crate::error::{InferError, Result};
+use crate::overlay::write_overlay;
 use crate::predictor::{Predictor, SamplePrediction};
-use grasp_core::{GraspRect, Point};
+use grasp_core::GraspRect;
 use grasp_dataset::{io, Sample};
 use grasp_net::Precision;
-use ndarray::Array3;
 use robot_pose::{CameraIntrinsics, DepthImage, DepthKind, GripperPose, ImageGrasp, Isometry3, PoseConfig};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -113,7 +113,7 @@ pub fn read_input(rgb: &Path, depth: &Path) -> Result<RgbdInput> {
     let mut d = io::read_depth_tiff(depth)?;
     let (r, c, _) = rgb_a.dim();
     if d.dim() != (r, c) {
-        return Err(TrainError::Config(format!(
+        return Err(InferError::Config(format!(
             "{} is {}x{} (rows x cols) but {} is {r}x{c}: the depth must be aligned to the colour image",
             depth.display(),
             d.nrows(),
@@ -215,7 +215,7 @@ pub fn predict_input(
 }
 
 pub fn predict_files(req: &PredictRequest) -> Result<PredictOutput> {
-    let ckpt = Checkpoint::open(&req.checkpoint)?;
+    let ckpt = ModelCheckpoint::open(&req.checkpoint)?;
     let mut predictor = Predictor::from_checkpoint(&ckpt, req.device, req.precision)?;
     predictor.set_top_n(req.top_n);
     let input = read_input(&req.rgb, &req.depth)?;
@@ -237,69 +237,4 @@ pub fn predict_files(req: &PredictRequest) -> Result<PredictOutput> {
 /// What `--depth-kind` means for a depth TIFF.
 pub fn pose_config(depth_kind: DepthKind) -> PoseConfig {
     PoseConfig { depth_kind, ..PoseConfig::default() }
-}
-
-/// A blue-cyan-yellow-red ramp for `v` in [0, 1].
-fn heat(v: f32) -> [u8; 3] {
-    let v = v.clamp(0.0, 1.0);
-    let stops = [[0.0f32, 0.0, 0.5], [0.0, 0.6, 1.0], [1.0, 0.9, 0.0], [0.9, 0.0, 0.0]];
-    let p = v * 3.0;
-    let i = (p.floor() as usize).min(2);
-    let t = p - i as f32;
-    let c: Vec<u8> =
-        (0..3).map(|k| ((stops[i][k] * (1.0 - t) + stops[i + 1][k] * t) * 255.0) as u8).collect();
-    [c[0], c[1], c[2]]
-}
-
-/// Two panels side by side: the image with the grasps (best drawn last, on top; the crop window
-/// in grey), and the quality map blended over a darkened image inside the crop window.
-pub fn overlay_image(rgb: &Array3<u8>, pred: &SamplePrediction) -> Array3<u8> {
-    let (rows, cols, _) = rgb.dim();
-    let mut out = Array3::<u8>::zeros((rows, 2 * cols, 3));
-    let mut left = rgb.clone();
-    let s = pred.transform.size as f64;
-    let frame = [
-        Point::new(-0.5, -0.5),
-        Point::new(s - 0.5, -0.5),
-        Point::new(s - 0.5, s - 0.5),
-        Point::new(-0.5, s - 0.5),
-    ]
-    .map(|p| pred.transform.to_original(p));
-    for i in 0..4 {
-        grasp_dataset::draw::draw_line(&mut left, frame[i], frame[(i + 1) % 4], [160, 160, 160], 1);
-    }
-    for g in pred.grasps.iter().rev() {
-        grasp_dataset::draw::draw_grasp(&mut left, &g.rect);
-    }
-    let (qh, qw) = pred.quality.dim();
-    for r in 0..rows {
-        for c in 0..cols {
-            for k in 0..3 {
-                out[(r, c, k)] = left[(r, c, k)];
-            }
-            let grey = (rgb.slice(ndarray::s![r, c, ..]).iter().map(|&v| u32::from(v)).sum::<u32>() / 3)
-                as f32
-                * 0.45;
-            let p = pred.transform.to_crop(Point::new(c as f64, r as f64));
-            let (qx, qy) = (p.x.round(), p.y.round());
-            let px = if qx >= 0.0 && qy >= 0.0 && (qx as usize) < qw && (qy as usize) < qh {
-                let h = heat(pred.quality[(qy as usize, qx as usize)]);
-                [0, 1, 2].map(|k| (0.35 * grey + 0.65 * f32::from(h[k])) as u8)
-            } else {
-                [grey as u8; 3]
-            };
-            for k in 0..3 {
-                out[(r, cols + c, k)] = px[k];
-            }
-        }
-    }
-    out
-}
-
-pub fn write_overlay(path: &Path, rgb: &Array3<u8>, pred: &SamplePrediction) -> Result<()> {
-    let img = overlay_image(rgb, pred);
-    let (rows, cols, _) = img.dim();
-    let (raw, _) = img.into_raw_vec_and_offset();
-    crate::plots::write_png(path, (cols as u32, rows as u32), raw)
-        .map_err(|e| TrainError::Image { path: path.to_path_buf(), message: e.to_string() })
 }
