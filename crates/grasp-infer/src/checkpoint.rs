@@ -187,3 +187,41 @@ pub fn load_weights(vs: &mut VarStore, path: &Path) -> Result<()> {
     });
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    /// A sidecar as `grasp train` writes it: the training parts (the rest of `config`, the
+    /// schedule, the optimizer file) are there and ignored; the model parts are read.
+    #[test]
+    fn a_training_sidecar_reads_without_its_training_parts() {
+        let net = NetConfig::paper(4);
+        let text = json!({
+            "format_version": 1, "code_version": "0.1.0", "role": "last", "epoch": 3,
+            "config": { "input": "Rgbd", "epochs": 30, "lr": 0.001, "out": "runs/x", "device": "cpu" },
+            "net": net, "encode": { "anything": 1 }, "decode": DecodeConfig::new(32),
+            "crop": CropConfig { size_px: 32, ..CropConfig::default() },
+            "schedule": { "lr": 0.001 }, "adam_step": 12, "val_loss": null,
+            "weights_file": "last.g000001.safetensors", "weights_hash": "00",
+            "optimizer_file": "last.g000001.optim.safetensors", "optimizer_hash": "11",
+        });
+        let meta: ModelMeta = serde_json::from_value(text.clone()).unwrap();
+        assert_eq!((meta.epoch, meta.config.input, meta.crop.size_px), (3, InputMode::Rgbd, 32));
+        assert_eq!(meta.net, net);
+        let mut no_input = text;
+        no_input["config"].as_object_mut().unwrap().remove("input");
+        let e = serde_json::from_value::<ModelMeta>(no_input).unwrap_err().to_string();
+        assert!(e.contains("input"), "{e}");
+    }
+
+    #[test]
+    fn every_name_of_a_checkpoint_means_its_sidecar() {
+        let d = Path::new("/nonexistent/run/checkpoints");
+        for f in ["best.safetensors", "best.g000002.safetensors", "best.json"] {
+            assert_eq!(sidecar_path(&d.join(f)), d.join("best.json"), "{f}");
+        }
+        assert_eq!(sidecar_path(&d.join("last.g000003.optim.safetensors")), d.join("last.json"));
+    }
+}

@@ -2,9 +2,9 @@
 //! errors that say what is wrong.
 mod common;
 
-use grasp_net::{ModelKind, NetConfig, Precision};
 use grasp_infer::checkpoint::load_weights;
 use grasp_infer::InferError;
+use grasp_net::{ModelKind, NetConfig, Precision};
 use grasp_train::{train, train_with, Checkpoint, Silent, TrainError, TrainOptions};
 use std::collections::BTreeMap;
 use tch::{nn::VarStore, Device, Kind, Tensor};
