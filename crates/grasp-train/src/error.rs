@@ -15,7 +15,8 @@ pub enum TrainError {
     Torch(#[from] tch::TchError),
     #[error(transparent)]
     Metrics(#[from] grasp_metrics::MetricsError),
-    /// An inference error without a training counterpart (robot poses, images).
+    /// An inference error without a training counterpart (a forward pass libtorch refused in
+    /// evaluation, robot poses, images).
     #[error(transparent)]
     Infer(grasp_infer::InferError),
     #[error("invalid configuration: {0}")]
@@ -45,9 +46,6 @@ pub enum TrainError {
         path.display()
     )]
     RunBusy { path: PathBuf, holder: String },
-    /// libtorch refused the forward pass of inference (predict, eval).
-    #[error("libtorch failed in the forward pass: {0}")]
-    Inference(String),
     #[error("{}: cannot write the plot: {message}", path.display())]
     Plot { path: PathBuf, message: String },
 }
@@ -71,8 +69,8 @@ impl From<grasp_core::atomic::AtomicWriteError> for TrainError {
     }
 }
 
-/// Inference errors keep their kind: a checkpoint that does not fit, a forward pass libtorch
-/// refused, a bad configuration read the same whether training or inference met them.
+/// Inference errors keep their kind where training has the same one (a checkpoint that does
+/// not fit, a bad configuration, a file at fault), so both read the same.
 impl From<grasp_infer::InferError> for TrainError {
     fn from(e: grasp_infer::InferError) -> Self {
         use grasp_infer::InferError as I;
@@ -87,7 +85,6 @@ impl From<grasp_infer::InferError> for TrainError {
                 Self::KeyMismatch { path, missing, unexpected, shapes }
             }
             I::Checkpoint { path, message } => Self::Checkpoint { path, message },
-            I::Inference(m) => Self::Inference(m),
             other => Self::Infer(other),
         }
     }
