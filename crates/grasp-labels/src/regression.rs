@@ -33,7 +33,7 @@ impl RegressionMaps {
 }
 
 /// Regression targets at every scale of `cfg` (index 0 = S). Quality follows `cfg.mode` as in
-/// [`crate::encode`]; with binary labels a later rectangle overwrites an earlier one at a pixel (as
+/// [`crate::encode()`]; with binary labels a later rectangle overwrites an earlier one at a pixel (as
 /// GR-ConvNet's own targets do), with graded labels (`ggt`, `gauss2d`) the rectangle of greatest
 /// quality at the pixel gives angle and width, so a region's centre is not overwritten by a
 /// neighbour's edge.
