@@ -3,7 +3,7 @@
 use crate::error::{InferError, Result};
 use grasp_core::Grasp;
 use grasp_labels::{try_decode, try_decode_cos_sin, DecodeConfig};
-use grasp_net::{ModelKind, NetOutput};
+use grasp_net::NetOutput;
 use ndarray::{Array3, ArrayView2, ArrayView3};
 use tch::{Device, Kind, Tensor};
 
@@ -76,18 +76,19 @@ impl OutputMaps {
         self.plane(&self.quality, b)
     }
 
-    /// Grasps of batch element `b` in the pixels of the network crop, best first.
-    pub fn decode(&self, b: usize, model: ModelKind, cfg: &DecodeConfig) -> Result<Vec<Grasp>> {
+    /// Grasps of batch element `b` in the pixels of the network crop, best first, read from the
+    /// angle maps the output has (K classes, or cos/sin), whichever net made them.
+    pub fn decode(&self, b: usize, cfg: &DecodeConfig) -> Result<Vec<Grasp>> {
         let q = self.quality(b);
         let w = self.plane(&self.width, b);
-        let grasps = match (model, &self.angle, &self.cos2, &self.sin2) {
-            (ModelKind::Paper, Some(a), _, _) => {
+        let grasps = match (&self.angle, &self.cos2, &self.sin2) {
+            (Some(a), _, _) => {
                 let n = self.k * self.h * self.w;
                 let angle = ArrayView3::from_shape((self.k, self.h, self.w), &a[b * n..(b + 1) * n])
                     .expect("angle shape");
                 try_decode(q, angle, w, cfg)
             }
-            (_, _, Some(c), Some(s)) => try_decode_cos_sin(q, self.plane(c, b), self.plane(s, b), w, cfg),
+            (_, Some(c), Some(s)) => try_decode_cos_sin(q, self.plane(c, b), self.plane(s, b), w, cfg),
             _ => return Err(InferError::Config("the network output has no angle maps".into())),
         };
         grasps.map_err(|e| InferError::Config(format!("decoding the network output: {e}")))

@@ -6,7 +6,7 @@ use crate::maps::OutputMaps;
 use grasp_core::Grasp;
 use grasp_dataset::{test_crop, write_input, CropConfig, CropTransform, InputMode, Sample};
 use grasp_labels::DecodeConfig;
-use grasp_net::{InferenceModel, ModelKind, NetConfig, NetOutput, Precision};
+use grasp_net::{AngleHead, InferenceModel, NetConfig, NetOutput, Precision};
 use ndarray::{Array2, Array3};
 use tch::{nn::VarStore, Device};
 
@@ -87,7 +87,7 @@ impl Predictor {
         transforms
             .iter()
             .enumerate()
-            .map(|(b, t)| Ok(to_original(&maps.decode(b, self.net.model, &self.decode)?, t)))
+            .map(|(b, t)| Ok(to_original(&maps.decode(b, &self.decode)?, t)))
             .collect()
     }
 
@@ -104,7 +104,7 @@ impl Predictor {
             self.crop.size_px as i64,
         ]);
         let maps = self.output_maps(&x)?;
-        let grasps = to_original(&maps.decode(0, self.net.model, &self.decode)?, &cropped.transform);
+        let grasps = to_original(&maps.decode(0, &self.decode)?, &cropped.transform);
         Ok(SamplePrediction { grasps, quality: maps.quality(0).to_owned(), transform: cropped.transform })
     }
 }
@@ -129,7 +129,7 @@ pub fn check_settings(
             input.channels()
         ));
     }
-    if net.model == ModelKind::Paper && decode.angle_bins as i64 != net.angle_bins {
+    if net.angle_head() == AngleHead::Classes && decode.angle_bins as i64 != net.angle_bins {
         return bad(format!(
             "the decoder expects {} angle bins but the network has {}",
             decode.angle_bins, net.angle_bins

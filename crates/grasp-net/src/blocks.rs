@@ -1,6 +1,7 @@
 //! Residual block, the paper's GFAB and LFEB, and the output head.
 use tch::{nn, nn::Module, Tensor};
 
+use crate::config::AngleHead;
 use crate::deform::{ConvGeometry, DeformConfig, DeformConv2d};
 use crate::layers::{convert_linear, linear, BatchNorm2d, Conv2d, ConvBn, ConvOp, Converter, WeightInit};
 use crate::model::ScaleOutput;
@@ -152,33 +153,91 @@ impl Lfeb {
     }
 }
 
-/// Output head of the paper net: three 1x1 convs, `quality` (1), `angle` (K), `width` (1).
-pub struct Head {
-    pub quality: Conv2d,
-    pub angle: Conv2d,
-    pub width: Conv2d,
+/// The angle output of a head: K class maps, or a cos(2 theta) and a sin(2 theta) map.
+pub enum AngleOut {
+    Classes(Conv2d),
+    CosSin(Conv2d, Conv2d),
 }
 
-impl Head {
-    pub fn new(p: &nn::Path, c: i64, angle_bins: i64) -> Self {
-        let one = |name: &str, cout| {
-            Conv2d::new(&(p / name), c, cout, 1, ConvGeometry::default(), true, WeightInit::Kaiming)
-        };
-        Self { quality: one("quality", 1), angle: one("angle", angle_bins), width: one("width", 1) }
+impl AngleOut {
+    /// Convs of `kernel` x `kernel` from `c` channels; variables `angle` (K maps) or `cos`, `sin`
+    /// under `names`.
+    pub fn new(
+        p: &nn::Path,
+        names: [&str; 3],
+        c: i64,
+        kernel: i64,
+        head: AngleHead,
+        bins: i64,
+        init: WeightInit,
+    ) -> Self {
+        let conv =
+            |name: &str, cout| Conv2d::new(&(p / name), c, cout, kernel, ConvGeometry::default(), true, init);
+        match head {
+            AngleHead::Classes => AngleOut::Classes(conv(names[0], bins)),
+            AngleHead::CosSin => AngleOut::CosSin(conv(names[1], 1), conv(names[2], 1)),
+        }
     }
 
-    pub fn forward(&self, x: &Tensor) -> ScaleOutput {
-        ScaleOutput {
-            quality: self.quality.forward(x),
-            angle: Some(self.angle.forward(x)),
-            cos2: None,
-            sin2: None,
-            width: self.width.forward(x),
+    /// Fills the angle fields of `out`.
+    pub fn forward(&self, x: &Tensor, out: &mut ScaleOutput) {
+        match self {
+            AngleOut::Classes(a) => out.angle = Some(a.forward(x)),
+            AngleOut::CosSin(c, s) => {
+                out.cos2 = Some(c.forward(x));
+                out.sin2 = Some(s.forward(x));
+            }
         }
     }
 
     pub fn macs(&self, hw: [i64; 2]) -> i64 {
-        self.quality.macs(hw).1 + self.angle.macs(hw).1 + self.width.macs(hw).1
+        match self {
+            AngleOut::Classes(a) => a.macs(hw).1,
+            AngleOut::CosSin(c, s) => c.macs(hw).1 + s.macs(hw).1,
+        }
+    }
+
+    pub(crate) fn convert(&self, cv: &Converter) -> Self {
+        match self {
+            AngleOut::Classes(a) => AngleOut::Classes(a.convert(cv)),
+            AngleOut::CosSin(c, s) => AngleOut::CosSin(c.convert(cv), s.convert(cv)),
+        }
+    }
+}
+
+/// Output head of the paper net: 1x1 convs, `quality` (1), the angle ([`AngleOut`]: `angle` (K)
+/// or `cos`, `sin`), `width` (1).
+pub struct Head {
+    pub quality: Conv2d,
+    pub angle: AngleOut,
+    pub width: Conv2d,
+}
+
+impl Head {
+    pub fn new(p: &nn::Path, c: i64, angle: AngleHead, angle_bins: i64) -> Self {
+        let k = WeightInit::Kaiming;
+        let one = |name: &str, cout| Conv2d::new(&(p / name), c, cout, 1, ConvGeometry::default(), true, k);
+        Self {
+            quality: one("quality", 1),
+            angle: AngleOut::new(p, ["angle", "cos", "sin"], c, 1, angle, angle_bins, k),
+            width: one("width", 1),
+        }
+    }
+
+    pub fn forward(&self, x: &Tensor) -> ScaleOutput {
+        let mut out = ScaleOutput {
+            quality: self.quality.forward(x),
+            angle: None,
+            cos2: None,
+            sin2: None,
+            width: self.width.forward(x),
+        };
+        self.angle.forward(x, &mut out);
+        out
+    }
+
+    pub fn macs(&self, hw: [i64; 2]) -> i64 {
+        self.quality.macs(hw).1 + self.angle.macs(hw) + self.width.macs(hw).1
     }
 
     pub(crate) fn convert(&self, cv: &Converter) -> Self {

@@ -39,8 +39,41 @@ impl FromStr for ModelKind {
     }
 }
 
-/// Network configuration. The switches `deformable`, `modulated`, `glff` and `multi_scale` only
-/// apply to [`ModelKind::Paper`]; GR-ConvNet ignores them (and `angle_bins`).
+/// How a net outputs the gripper angle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AngleHead {
+    /// K class maps over [0, pi) (the paper's, section III-B).
+    Classes,
+    /// cos(2 theta) and sin(2 theta) maps (GR-ConvNet's, GG-CNN's).
+    CosSin,
+}
+
+impl AngleHead {
+    pub fn name(self) -> &'static str {
+        match self {
+            AngleHead::Classes => "classes",
+            AngleHead::CosSin => "cossin",
+        }
+    }
+}
+
+impl FromStr for AngleHead {
+    type Err = NetError;
+    fn from_str(s: &str) -> Result<Self, NetError> {
+        match s.to_ascii_lowercase().as_str() {
+            "classes" => Ok(AngleHead::Classes),
+            "cossin" => Ok(AngleHead::CosSin),
+            _ => {
+                Err(NetError::UnknownName { what: "angle head", got: s.into(), expected: "classes, cossin" })
+            }
+        }
+    }
+}
+
+/// Network configuration. The switches `deformable`, `modulated`, `glff`, `multi_scale` and
+/// `tail` only apply to [`ModelKind::Paper`]; GR-ConvNet ignores them. `angle_bins` applies to
+/// either net when its angle head is [`AngleHead::Classes`].
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct NetConfig {
     pub model: ModelKind,
@@ -58,6 +91,14 @@ pub struct NetConfig {
     pub glff: bool,
     /// Heads at S/4, S/2 and S (only the S head when off).
     pub multi_scale: bool,
+    /// The angle output; `None` is the model's own ([`NetConfig::angle_head`]). Not written when
+    /// `None`, so configurations (and the reproduction's fingerprints) from before it read the same.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angle_head_override: Option<AngleHead>,
+    /// Paper net: GR-ConvNet's full-size 9x9 conv (no activation) between the last stage and its
+    /// head, so that the full-size maps are read from a 9x9 neighbourhood and not one pixel.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub tail: bool,
 }
 
 impl NetConfig {
@@ -72,6 +113,8 @@ impl NetConfig {
             modulated: false,
             glff: true,
             multi_scale: true,
+            angle_head_override: None,
+            tail: false,
         }
     }
 
@@ -86,7 +129,17 @@ impl NetConfig {
             modulated: false,
             glff: false,
             multi_scale: false,
+            angle_head_override: None,
+            tail: false,
         }
+    }
+
+    /// The angle output: the override, else the paper net's classes or GR-ConvNet's cos/sin.
+    pub fn angle_head(&self) -> AngleHead {
+        self.angle_head_override.unwrap_or(match self.model {
+            ModelKind::Paper => AngleHead::Classes,
+            ModelKind::GrConvNet => AngleHead::CosSin,
+        })
     }
 
     /// The default configuration of `model`.
@@ -122,7 +175,7 @@ impl NetConfig {
                 self.base_channels
             )));
         }
-        if self.model == ModelKind::Paper && !(1..=360).contains(&self.angle_bins) {
+        if self.angle_head() == AngleHead::Classes && !(1..=360).contains(&self.angle_bins) {
             return Err(NetError::Config(format!("angle_bins must be 1 to 360, got {}", self.angle_bins)));
         }
         if self.modulated && !self.deformable {

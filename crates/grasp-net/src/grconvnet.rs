@@ -12,11 +12,12 @@
 //! conv6 T 9x9 s1 p4 (32 -> 32)                        S + 1
 //! pos_output, cos_output, sin_output, width_output: 2x2 convs (32 -> 1)   S
 //! ```
-//! All convs have biases; weights Xavier-uniform as in the official code. No dropout (the official
+//! With [`crate::AngleHead::Classes`] (not the official net) `cos_output` and `sin_output` give way
+//! to one `angle_output` of K maps. All convs have biases; weights Xavier-uniform as in the official code. No dropout (the official
 //! default).
 use tch::{nn, Tensor};
 
-use crate::blocks::ResBlock;
+use crate::blocks::{AngleOut, ResBlock};
 use crate::config::NetConfig;
 use crate::deform::ConvGeometry;
 use crate::layers::{BatchNorm2d, Conv2d, ConvBn, ConvOp, ConvTranspose2d, Converter, WeightInit};
@@ -32,8 +33,7 @@ pub(crate) struct GrConvNet {
     conv5: ConvBn,
     conv6: ConvTranspose2d,
     pos: Conv2d,
-    cos: Conv2d,
-    sin: Conv2d,
+    angle: AngleOut,
     width: Conv2d,
 }
 
@@ -70,8 +70,15 @@ impl GrConvNet {
             conv5: up(5, 2 * c, c, 2),
             conv6: ConvTranspose2d::new(&(p / "conv6"), c, c, 9, 1, 4, 0, true, x),
             pos: head("pos_output"),
-            cos: head("cos_output"),
-            sin: head("sin_output"),
+            angle: AngleOut::new(
+                p,
+                ["angle_output", "cos_output", "sin_output"],
+                c,
+                2,
+                cfg.angle_head(),
+                cfg.angle_bins,
+                x,
+            ),
             width: head("width_output"),
         }
     }
@@ -91,7 +98,7 @@ impl GrConvNet {
             total += m;
         }
         let (out, m) = self.conv6.macs(hw);
-        total + m + [&self.pos, &self.cos, &self.sin, &self.width].iter().map(|h| h.macs(out).1).sum::<i64>()
+        total + m + self.angle.macs(out) + [&self.pos, &self.width].iter().map(|h| h.macs(out).1).sum::<i64>()
     }
 
     pub(crate) fn convert(&self, cv: &Converter) -> Self {
@@ -105,8 +112,7 @@ impl GrConvNet {
             conv5: self.conv5.convert(cv),
             conv6: self.conv6.convert(cv),
             pos: self.pos.convert(cv),
-            cos: self.cos.convert(cv),
-            sin: self.sin.convert(cv),
+            angle: self.angle.convert(cv),
             width: self.width.convert(cv),
         }
     }
@@ -123,13 +129,14 @@ impl GraspModel for GrConvNet {
         x = self.conv4.forward_t(&x, train).relu();
         x = self.conv5.forward_t(&x, train).relu();
         x = self.conv6.forward(&x);
-        let scale = ScaleOutput {
+        let mut scale = ScaleOutput {
             quality: self.pos.forward(&x),
             angle: None,
-            cos2: Some(self.cos.forward(&x)),
-            sin2: Some(self.sin.forward(&x)),
+            cos2: None,
+            sin2: None,
             width: self.width.forward(&x),
         };
+        self.angle.forward(&x, &mut scale);
         NetOutput { scales: vec![scale] }
     }
 

@@ -31,13 +31,19 @@
 //!   features go straight to its head);
 //!   without deformable conv `res5.conv2` is a plain 3x3 conv; single scale keeps only the S head
 //!   (stages 1 and 2 still run, without heads).
+//! - **Angle output** ([`AngleHead`]): the paper's K class maps, or cos 2θ / sin 2θ maps as
+//!   GR-ConvNet's, for either net (`NetConfig::angle_head_override`). The cos/sin maps are not
+//!   the paper's; on a CPU budget they are what makes the paper net learn the angle
+//!   (`docs/training.md`), so the quick preset of `grasp-train` uses them.
+//! - **Tail** (`NetConfig::tail`, off by default): GR-ConvNet's full-size 9x9 conv before the
+//!   paper net's full-size head; measured, it did not help (kept as an option).
 //! - **Loss**: each term a mean (not a sum) over pixels; see [`multi_scale_loss`].
 //! - **Multiply-adds** are counted analytically from the built layers: see [`mult_adds`].
 //!
 //! # Checkpoint keys
 //! Every variable lives under a named `nn::Path` (`stem.conv.weight`, `res5.conv2.offset.weight`,
-//! `stage1.gfab.fc1.weight`, `stage3.head.angle.bias`, `up1.bn.running_mean`, ...); stage 1 is the
-//! coarsest (S/4). GR-ConvNet uses the official PyTorch names (`conv1.weight`, `bn1.running_var`,
+//! `stage1.gfab.fc1.weight`, `stage3.head.angle.bias` (`stage3.head.cos.bias` with cos/sin
+//! maps), `up1.bn.running_mean`, ...); stage 1 is the coarsest (S/4). GR-ConvNet uses the official PyTorch names (`conv1.weight`, `bn1.running_var`,
 //! `res1.conv1.weight`, `pos_output.weight`, ...).
 //!
 //! # Inference
@@ -59,7 +65,7 @@ mod paper;
 pub mod peak;
 mod precision;
 
-pub use config::{ModelKind, NetConfig};
+pub use config::{AngleHead, ModelKind, NetConfig};
 pub use error::NetError;
 pub use inference::{
     check_device, device_name, parse_device, parse_device_name, InferenceModel, InferenceOptions, Layout,

@@ -17,8 +17,8 @@ use tch::{nn, Tensor};
 use crate::blocks::{Gfab, Head, Lfeb, ResBlock};
 use crate::config::NetConfig;
 use crate::deform::{ConvGeometry, DeformConfig};
-use crate::layers::{BatchNorm2d, ConvBn, ConvOp, ConvTranspose2d, Converter, WeightInit};
-use crate::model::{GraspModel, NetOutput};
+use crate::layers::{BatchNorm2d, Conv2d, ConvBn, ConvOp, ConvTranspose2d, Converter, WeightInit};
+use crate::model::{GraspModel, NetOutput, ScaleOutput};
 
 /// Residual blocks after the two down-sampling convs.
 pub const RES_BLOCKS: usize = 5;
@@ -54,7 +54,27 @@ impl Fusion {
 
 pub(crate) struct Stage {
     fusion: Fusion,
+    /// [`NetConfig::tail`]: a 9x9 conv before the head (last stage only).
+    tail: Option<Conv2d>,
     head: Option<Head>,
+}
+
+impl Stage {
+    /// The stage's features, and its maps when it has a head.
+    fn forward(&self, x: &Tensor) -> (Tensor, Option<ScaleOutput>) {
+        let x = self.fusion.forward(x);
+        let maps = self.head.as_ref().map(|head| match &self.tail {
+            Some(tail) => head.forward(&tail.forward(&x)),
+            None => head.forward(&x),
+        });
+        (x, maps)
+    }
+
+    fn macs(&self, hw: [i64; 2]) -> i64 {
+        self.fusion.macs(hw)
+            + self.tail.as_ref().map_or(0, |t| t.macs(hw).1)
+            + self.head.as_ref().map_or(0, |h| h.macs(hw))
+    }
 }
 
 pub(crate) struct PaperNet {
@@ -109,8 +129,12 @@ impl PaperNet {
                 } else {
                     Fusion::Identity
                 };
-                let head = (cfg.multi_scale || i == 2).then(|| Head::new(&(&q / "head"), w, cfg.angle_bins));
-                Stage { fusion, head }
+                let last = i == 2;
+                let tail = (last && cfg.tail)
+                    .then(|| Conv2d::new(&(&q / "tail"), w, w, 9, ConvGeometry::square(1, 4, 1), true, init));
+                let head = (cfg.multi_scale || last)
+                    .then(|| Head::new(&(&q / "head"), w, cfg.angle_head(), cfg.angle_bins));
+                Stage { fusion, tail, head }
             })
             .collect();
         let ups = (0..2)
@@ -146,7 +170,7 @@ impl PaperNet {
         }
         total += self.res.iter().map(|r| r.macs(hw)).sum::<i64>();
         for (i, stage) in self.stages.iter().enumerate() {
-            total += stage.fusion.macs(hw) + stage.head.as_ref().map_or(0, |h| h.macs(hw));
+            total += stage.macs(hw);
             if let Some(up) = self.ups.get(i) {
                 let (out, m) = up.macs(hw);
                 hw = out;
@@ -166,7 +190,11 @@ impl PaperNet {
             stages: self
                 .stages
                 .iter()
-                .map(|s| Stage { fusion: s.fusion.convert(cv), head: s.head.as_ref().map(|h| h.convert(cv)) })
+                .map(|s| Stage {
+                    fusion: s.fusion.convert(cv),
+                    tail: s.tail.as_ref().map(|t| t.convert(cv)),
+                    head: s.head.as_ref().map(|h| h.convert(cv)),
+                })
                 .collect(),
             ups: self.ups.iter().map(|u| u.convert(cv)).collect(),
         }
@@ -183,10 +211,9 @@ impl GraspModel for PaperNet {
         }
         let mut scales = Vec::with_capacity(3);
         for (i, stage) in self.stages.iter().enumerate() {
-            x = stage.fusion.forward(&x);
-            if let Some(head) = &stage.head {
-                scales.push(head.forward(&x));
-            }
+            let (features, maps) = stage.forward(&x);
+            x = features;
+            scales.extend(maps);
             if let Some(up) = self.ups.get(i) {
                 x = up.forward_t(&x, train).relu();
             }

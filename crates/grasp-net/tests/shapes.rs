@@ -1,7 +1,7 @@
 //! Every configuration builds, runs forward at S = 224 and forward + backward at a small S.
 mod common;
 
-use grasp_net::{build, ModelKind, NetConfig, NetOutput};
+use grasp_net::{build, AngleHead, ModelKind, NetConfig, NetOutput};
 use tch::{nn, Device, Kind, Tensor};
 
 fn check_shapes(name: &str, cfg: &NetConfig, out: &NetOutput, n: i64, size: i64) {
@@ -11,13 +11,13 @@ fn check_shapes(name: &str, cfg: &NetConfig, out: &NetOutput, n: i64, size: i64)
         let hw = size >> i;
         assert_eq!(s.quality.size(), [n, 1, hw, hw], "{name}: quality at scale {i}");
         assert_eq!(s.width.size(), [n, 1, hw, hw], "{name}: width at scale {i}");
-        match cfg.model {
-            ModelKind::Paper => {
+        match cfg.angle_head() {
+            AngleHead::Classes => {
                 let a = s.angle.as_ref().unwrap_or_else(|| panic!("{name}: no angle maps"));
                 assert_eq!(a.size(), [n, cfg.angle_bins, hw, hw], "{name}: angle at scale {i}");
                 assert!(s.cos2.is_none() && s.sin2.is_none(), "{name}");
             }
-            ModelKind::GrConvNet => {
+            AngleHead::CosSin => {
                 assert!(s.angle.is_none(), "{name}");
                 assert_eq!(s.cos2.as_ref().unwrap().size(), [n, 1, hw, hw], "{name}: cos2");
                 assert_eq!(s.sin2.as_ref().unwrap().size(), [n, 1, hw, hw], "{name}: sin2");
@@ -95,4 +95,6 @@ fn invalid_configs_are_errors() {
     assert!("resnet".parse::<ModelKind>().is_err());
     assert_eq!("GRConvNet".parse::<ModelKind>().unwrap(), ModelKind::GrConvNet);
     assert_eq!("paper".parse::<ModelKind>().unwrap(), ModelKind::Paper);
+    assert_eq!("CosSin".parse::<AngleHead>().unwrap(), AngleHead::CosSin);
+    assert!("bins".parse::<AngleHead>().is_err());
 }

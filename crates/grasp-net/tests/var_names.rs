@@ -1,5 +1,5 @@
 //! Checkpoint keys are part of the contract: they must not change by accident.
-use grasp_net::{build, NetConfig};
+use grasp_net::{build, AngleHead, NetConfig};
 use tch::{nn, Device};
 
 fn names(cfg: &NetConfig) -> Vec<String> {
@@ -61,6 +61,25 @@ fn paper_net_variable_names() {
     assert!(modulated.contains(&"res5.conv2.mask.weight".to_string()));
     let single = names(&NetConfig { multi_scale: false, ..cfg.clone() });
     assert!(single.iter().filter(|n| n.contains(".head.")).all(|n| n.starts_with("stage3.")));
+    let cossin = names(&NetConfig { angle_head_override: Some(AngleHead::CosSin), ..cfg.clone() });
+    let swapped: Vec<String> = expected
+        .iter()
+        .flat_map(|n| match n.strip_suffix(".head.angle.weight").or(n.strip_suffix(".head.angle.bias")) {
+            Some(stage) => {
+                let what = n.rsplit('.').next().unwrap();
+                vec![format!("{stage}.head.cos.{what}"), format!("{stage}.head.sin.{what}")]
+            }
+            None => vec![n.clone()],
+        })
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    assert_eq!(cossin, swapped, "the cos/sin head swaps each head's angle conv for two");
+    let tail = names(&NetConfig { tail: true, ..cfg.clone() });
+    let mut with_tail = expected.clone();
+    with_tail.extend(wb("stage3.tail"));
+    with_tail.sort();
+    assert_eq!(tail, with_tail, "the tail is one conv before the full-size head");
     let no_glff = names(&NetConfig { glff: false, ..cfg });
     let kept: Vec<&String> = expected.iter().filter(|n| !n.contains("gfab") && !n.contains("lfeb")).collect();
     assert_eq!(no_glff.iter().collect::<Vec<_>>(), kept, "without GLFF only its modules go");
@@ -90,4 +109,13 @@ fn grconvnet_variable_names_match_the_official_code() {
     }
     expected.sort();
     assert_eq!(names(&NetConfig::grconvnet(4)), expected);
+    let classes =
+        names(&NetConfig { angle_head_override: Some(AngleHead::Classes), ..NetConfig::grconvnet(4) });
+    let mut swapped: Vec<String> = expected
+        .into_iter()
+        .filter(|n| !n.starts_with("cos_output") && !n.starts_with("sin_output"))
+        .collect();
+    swapped.extend(wb("angle_output"));
+    swapped.sort();
+    assert_eq!(classes, swapped, "the class head swaps cos/sin for one K-map conv");
 }

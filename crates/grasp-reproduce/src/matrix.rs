@@ -157,6 +157,9 @@ pub fn base_config(
             c.lr_patience = 2;
             c.precision = grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cpu).precision;
             c.data.synth.count = QUICK_SYNTH_IMAGES;
+            // The paper's K angle classes, as every finished run of docs/results had (the quick
+            // preset now takes cos/sin maps; moving the matrix to them retrains all 63 runs).
+            c.net.angle_head_override = None;
             c
         }
     };

@@ -4,7 +4,7 @@ use crate::error::{Result, TrainError};
 use grasp_dataset::{AugmentConfig, CropConfig, CropMode, InputMode};
 use grasp_infer::DeviceKind;
 use grasp_labels::{DecodeConfig, EncodeConfig, LabelMode};
-use grasp_net::{LossConfig, ModelKind, NetConfig, Precision};
+use grasp_net::{AngleHead, LossConfig, ModelKind, NetConfig, Precision};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::str::FromStr;
@@ -283,7 +283,8 @@ impl TrainConfig {
     /// choice bought): the 224 px window (Jacquard: the whole image) resampled to 112 px, 480
     /// synthetic scenes of one object each (as Cornell and Jacquard show), 12 epochs, a cosine
     /// learning rate after a 5 % warm-up, mild augmentation (any angle, little zoom), grasp-region
-    /// pixels weighted 10x in the loss, `best` chosen by validation success. fp32 here; `grasp
+    /// pixels weighted 10x in the loss, `best` chosen by validation success, the angle as cos/sin
+    /// maps ([`AngleHead::CosSin`]). fp32 here; `grasp
     /// train` turns `--precision auto` into bf16 where the hardware computes it natively.
     pub fn quick(dataset: DatasetKind) -> Self {
         let mut c = Self::paper(dataset);
@@ -300,6 +301,10 @@ impl TrainConfig {
         c.select_by = Selection::Success;
         c.loss.positive_weight = 10.0;
         c.augment = AugmentConfig::mild();
+        // The angle as cos/sin maps, not the paper's K classes: at this budget the class head
+        // learns where to grasp but hardly how to turn (36-43 % against 71 % with cos/sin, same
+        // net otherwise; docs/training.md, "The angle head").
+        c.net.angle_head_override = Some(AngleHead::CosSin);
         c.precision = Precision::Fp32;
         c
     }
@@ -311,13 +316,18 @@ impl TrainConfig {
         }
     }
 
-    /// Sets the network family, keeping the input channels.
+    /// Sets the network family, keeping the input channels and, for the paper net, its switches
+    /// (ablations, tail, angle head).
     pub fn set_model(&mut self, model: ModelKind) {
         let channels = self.input.channels() as i64;
-        let ablation = (self.net.deformable, self.net.glff, self.net.multi_scale);
+        let old = self.net.clone();
         self.net = NetConfig::for_model(model, channels);
         if model == ModelKind::Paper {
-            (self.net.deformable, self.net.glff, self.net.multi_scale) = ablation;
+            self.net.deformable = old.deformable;
+            self.net.glff = old.glff;
+            self.net.multi_scale = old.multi_scale;
+            self.net.tail = old.tail;
+            self.net.angle_head_override = old.angle_head_override;
         }
     }
 

@@ -9,7 +9,7 @@ use grasp_dataset::{
     Dataset, DatasetError, DatasetFormat, Loader, LoaderConfig, Sample,
 };
 use grasp_labels::{encode, encode_regression, GraspMaps, RegressionMaps};
-use grasp_net::{ModelKind, ScaleTargets};
+use grasp_net::{AngleHead, ScaleTargets};
 use ndarray::{Array2, Array3};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
@@ -285,10 +285,10 @@ impl ItemMaker {
         let mut input = Array3::<f32>::zeros((self.cfg.input.channels(), crop.size_px, crop.size_px));
         write_input(&cropped, self.cfg.input, input.view_mut());
         let enc = self.cfg.encode_config();
-        let targets = match (self.with_targets, self.cfg.net.model) {
+        let targets = match (self.with_targets, self.cfg.net.angle_head()) {
             (false, _) => Targets::None,
-            (true, ModelKind::Paper) => Targets::Classes(encode(&cropped.positives, &enc)),
-            (true, ModelKind::GrConvNet) => Targets::Regression(encode_regression(&cropped.positives, &enc)),
+            (true, AngleHead::Classes) => Targets::Classes(encode(&cropped.positives, &enc)),
+            (true, AngleHead::CosSin) => Targets::Regression(encode_regression(&cropped.positives, &enc)),
         };
         let (gts, mask) = if self.for_eval {
             (c.sample.positives.clone(), Some(c.mask.clone()))

@@ -38,10 +38,7 @@ pub(crate) fn validate(
         n += items.len();
         let maps = OutputMaps::new(&out);
         for (b, item) in items.iter().enumerate() {
-            let grasps = grasp_infer::predictor::to_original(
-                &maps.decode(b, cfg.net.model, &decode)?,
-                &item.transform,
-            );
+            let grasps = grasp_infer::predictor::to_original(&maps.decode(b, &decode)?, &item.transform);
             evaluator.add_image(&item.id, &grasps, &item.gts, item.mask.as_ref().map(|m| m.view()));
         }
     }

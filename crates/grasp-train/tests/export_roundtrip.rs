@@ -5,15 +5,24 @@ use grasp_infer::export::{
     export, full_scale_stack, inference_model, output_channels, run_module, sidecar_of,
 };
 use grasp_infer::ModelCheckpoint;
+use grasp_net::{AngleHead, ModelKind};
 use grasp_train::train;
 use tch::{Device, Kind, Tensor};
 
 #[test]
 fn exported_module_matches_the_network() {
     let dir = tempfile::tempdir().unwrap();
-    for (name, model) in [("paper", grasp_net::ModelKind::Paper), ("gr", grasp_net::ModelKind::GrConvNet)] {
+    let classes = Some(AngleHead::Classes);
+    for (name, model, head) in [
+        ("paper", ModelKind::Paper, None),
+        ("paper-classes", ModelKind::Paper, classes),
+        ("gr", ModelKind::GrConvNet, None),
+    ] {
         let mut cfg = common::tiny_config(&dir.path().join(name), &dir.path().join("data"), 8, 32);
         cfg.set_model(model);
+        if head.is_some() {
+            cfg.net.angle_head_override = head;
+        }
         cfg.epochs = 1;
         cfg.max_batches_per_epoch = Some(1);
         let out = train(&cfg).unwrap();
@@ -29,7 +38,11 @@ fn exported_module_matches_the_network() {
         assert_eq!(info.outputs, output_channels(&ours.forward(&x)));
         let got = run_module(&module, &x).unwrap();
         assert_eq!(got.size(), expected.size(), "{name}");
-        let channels = if model == grasp_net::ModelKind::Paper { 20 } else { 4 };
+        // quality, width and the angle: K = 18 classes or cos and sin.
+        let channels = match cfg.net.angle_head() {
+            AngleHead::Classes => 20,
+            AngleHead::CosSin => 4,
+        };
         assert_eq!(got.size(), [1, channels, 32, 32], "{name}");
         let diff = (&got - &expected).abs().max().double_value(&[]);
         assert!(diff < 1e-5, "{name}: differs by {diff}");

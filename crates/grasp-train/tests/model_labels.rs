@@ -1,7 +1,7 @@
 //! `TrainConfig::set_model_and_labels`, the one home of "GR-ConvNet learns from binary labels"
 //! (used by `train --model`, `reproduce` and `import-grconvnet`).
 use grasp_labels::LabelMode;
-use grasp_net::ModelKind;
+use grasp_net::{AngleHead, ModelKind, NetConfig};
 use grasp_train::{DatasetKind, TrainConfig};
 
 #[test]
@@ -17,4 +17,19 @@ fn grconvnet_gets_binary_labels_and_the_paper_net_keeps_the_labels_set() {
     plain.set_model(ModelKind::GrConvNet);
     plain.labels = LabelMode::Binary;
     assert_eq!(serde_json::to_string(&plain).unwrap(), serde_json::to_string(&c).unwrap());
+}
+
+#[test]
+fn setting_the_paper_net_keeps_its_switches_and_grconvnet_takes_none() {
+    let mut c = TrainConfig::quick(DatasetKind::Synthetic);
+    c.net.glff = false;
+    c.net.tail = true;
+    c.net.angle_head_override = Some(AngleHead::CosSin);
+    let before = c.net.clone();
+    c.set_model(ModelKind::GrConvNet);
+    assert_eq!(c.net, NetConfig::grconvnet(4), "GR-ConvNet takes none of the paper net's switches");
+    // `--model paper` after a preset: the preset's and the flags' switches stay.
+    c.net = before.clone();
+    c.set_model(ModelKind::Paper);
+    assert_eq!(c.net, before);
 }

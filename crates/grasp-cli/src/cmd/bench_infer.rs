@@ -2,7 +2,7 @@
 use grasp_infer::OutputMaps;
 use grasp_labels::DecodeConfig;
 use grasp_net::bench::{bench_infer, BenchConfig};
-use grasp_net::{InferenceOptions, Layout, ModelKind, NetOutput, Precision};
+use grasp_net::{InferenceOptions, Layout, NetOutput, Precision};
 
 use super::model_info::ModelArgs;
 
@@ -50,8 +50,8 @@ pub struct Args {
 
 /// Full-size maps to grasps, including the copy out of libtorch: the decoding of `predict` and
 /// `eval` ([`OutputMaps`]), so the time is theirs.
-fn decode_full(out: &NetOutput, model: ModelKind, cfg: &DecodeConfig) -> anyhow::Result<usize> {
-    Ok(OutputMaps::new(out).decode(0, model, cfg)?.len())
+fn decode_full(out: &NetOutput, cfg: &DecodeConfig) -> anyhow::Result<usize> {
+    Ok(OutputMaps::new(out).decode(0, cfg)?.len())
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -69,10 +69,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let mut decode_cfg = DecodeConfig::new(args.size as usize);
     decode_cfg.angle_bins = net.angle_bins as usize;
-    let model = net.model;
-    let decode_fn = |out: &NetOutput| {
-        decode_full(out, model, &decode_cfg).expect("decoding the network's own output maps")
-    };
+    let decode_fn =
+        |out: &NetOutput| decode_full(out, &decode_cfg).expect("decoding the network's own output maps");
     let cfg = BenchConfig { net, size: args.size, options, warmup: args.warmup, iters: args.iters };
     let report = bench_infer(&cfg, Some(&decode_fn))?;
     if args.json {

@@ -1,5 +1,5 @@
 //! `grasp model-info`: parameters and multiply-adds of a configured network.
-use grasp_net::{ModelKind, NetConfig};
+use grasp_net::{AngleHead, ModelKind, NetConfig};
 use tch::{nn, Device};
 
 /// Which network, shared by `model-info` and `bench-infer`.
@@ -29,6 +29,12 @@ pub struct ModelArgs {
     /// Ablation: only the full-size head (paper net).
     #[arg(long)]
     pub single_scale: bool,
+    /// Angle output: classes or cossin (default: the model's own).
+    #[arg(long, value_name = "classes|cossin")]
+    pub angle_head: Option<AngleHead>,
+    /// GR-ConvNet's full-size 9x9 conv before the full-size head (paper net).
+    #[arg(long)]
+    pub tail: bool,
 }
 
 impl ModelArgs {
@@ -46,10 +52,14 @@ impl ModelArgs {
             cfg.modulated |= self.modulated;
             cfg.glff &= !self.no_glff;
             cfg.multi_scale &= !self.single_scale;
-        } else if self.no_deformable || self.modulated || self.no_glff || self.single_scale {
+            cfg.tail |= self.tail;
+        } else if self.no_deformable || self.modulated || self.no_glff || self.single_scale || self.tail {
             anyhow::bail!(
-                "--no-deformable, --modulated, --no-glff and --single-scale apply to --model paper only"
+                "--no-deformable, --modulated, --no-glff, --single-scale and --tail apply to --model paper only"
             );
+        }
+        if self.angle_head.is_some() {
+            cfg.angle_head_override = self.angle_head;
         }
         cfg.validate()?;
         Ok(cfg)

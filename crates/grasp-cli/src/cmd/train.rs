@@ -3,7 +3,7 @@
 use anyhow::{Context, Result};
 use grasp_dataset::InputMode;
 use grasp_labels::LabelMode;
-use grasp_net::{ModelKind, PrecisionChoice};
+use grasp_net::{AngleHead, ModelKind, PrecisionChoice};
 use grasp_train::{
     BatchProgress, DatasetKind, DeviceKind, EpochRecord, LrSchedule, Preset, RunInfo, Selection, SplitKind,
     TrainConfig, TrainObserver, TrainOptions,
@@ -36,6 +36,13 @@ pub struct Args {
     /// Ablation: only the full-size output head.
     #[arg(long)]
     pub single_scale: bool,
+    /// Angle output: classes (K maps, the paper net's) or cossin (cos 2 theta and sin 2 theta,
+    /// GR-ConvNet's); default: the model's own.
+    #[arg(long, value_name = "classes|cossin")]
+    pub angle_head: Option<AngleHead>,
+    /// Paper net: GR-ConvNet's full-size 9x9 conv before the full-size head.
+    #[arg(long)]
+    pub tail: bool,
     #[arg(long)]
     pub input: Option<InputMode>,
     /// Network input side in pixels (a multiple of 4).
@@ -179,6 +186,10 @@ pub fn config_from_args(a: &Args) -> Result<TrainConfig> {
     c.net.deformable &= !a.no_dcn;
     c.net.glff &= !a.no_glff;
     c.net.multi_scale &= !a.single_scale;
+    if a.angle_head.is_some() {
+        c.net.angle_head_override = a.angle_head;
+    }
+    c.net.tail |= a.tail && c.net.model == ModelKind::Paper;
     if let Some(s) = a.size {
         c.size = s;
     }
