@@ -302,7 +302,7 @@ impl TrainConfig {
         c.loss.positive_weight = 10.0;
         c.augment = AugmentConfig::mild();
         // The angle as cos/sin maps, not the paper's K classes: at this budget the class head
-        // learns where to grasp but hardly how to turn (36-43 % against 71 % with cos/sin, same
+        // learns where to grasp but hardly how to turn (36-43 % against 71-82 % with cos/sin, same
         // net otherwise; docs/training.md, "The angle head").
         c.net.angle_head_override = Some(AngleHead::CosSin);
         c.precision = Precision::Fp32;
