@@ -18,8 +18,8 @@ impl Point {
 ///
 /// `length_px` is the opening width along the opening axis (the paper's w), `jaw_px` the size
 /// of the jaws across it (the paper's h), both in pixels; their JSON keys stay `length` and
-/// `jaw` (the files written before these names, and the Python API, use them). `theta` is kept canonical in `[-pi/2, pi/2)` by every
-/// constructor and transform.
+/// `jaw` (the files written before these names, and the Python API, use them). `theta` is kept
+/// canonical in `[-pi/2, pi/2)` by every constructor and transform.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GraspRect {
     pub x: f64,
@@ -139,6 +139,7 @@ mod tests {
     use crate::angle_diff_mod_pi;
     use approx::assert_relative_eq;
     use proptest::prelude::*;
+    use std::f64::consts::{FRAC_PI_2, PI};
 
     #[test]
     fn json_keys_stay_length_and_jaw_and_the_unit_names_are_read_too() {
@@ -150,7 +151,6 @@ mod tests {
                 .unwrap();
         assert_eq!(by_unit, r);
     }
-    use std::f64::consts::{FRAC_PI_2, PI};
 
     fn close(a: Point, b: Point) -> bool {
         (a.x - b.x).abs() < 1e-9 && (a.y - b.y).abs() < 1e-9

@@ -3,7 +3,7 @@
 //! the sidecar's hash, and the weights loaded into the network. `grasp_train::checkpoint` writes
 //! these files (and reads the rest of the sidecar, the optimizer state, for `--resume`).
 use crate::error::{InferError, Result};
-use crate::files::{file_hash, read_json};
+use crate::files::{file_hash, parse_json};
 use grasp_dataset::{CropConfig, InputMode};
 use grasp_labels::DecodeConfig;
 use grasp_net::{GraspModel, NetConfig};
@@ -118,6 +118,12 @@ impl ModelCheckpoint {
     /// Reads the sidecar of `path` (see [`sidecar_path`]), checks that its settings fit together
     /// and that the weights file exists and is the one it was written with.
     pub fn open(path: &Path) -> Result<Self> {
+        Self::open_with::<serde::de::IgnoredAny>(path).map(|(ckpt, _)| ckpt)
+    }
+
+    /// [`ModelCheckpoint::open`], and the same sidecar text read as a `T` too (training's whole
+    /// sidecar): one read, so both describe the same file even while a run replaces it.
+    pub fn open_with<T: serde::de::DeserializeOwned>(path: &Path) -> Result<(Self, T)> {
         let sidecar = sidecar_path(path);
         if !sidecar.is_file() {
             return Err(InferError::checkpoint(
@@ -128,7 +134,8 @@ impl ModelCheckpoint {
                 ),
             ));
         }
-        let meta: ModelMeta = read_json(&sidecar, "checkpoint sidecar")?;
+        let text = std::fs::read_to_string(&sidecar).map_err(|e| InferError::io(&sidecar, e))?;
+        let meta: ModelMeta = parse_json(&sidecar, &text, "checkpoint sidecar")?;
         if meta.format_version != FORMAT_VERSION {
             return Err(InferError::checkpoint(
                 &sidecar,
@@ -143,7 +150,8 @@ impl ModelCheckpoint {
             |e| InferError::checkpoint(&sidecar, format!("the sidecar's settings do not fit together: {e}")),
         )?;
         let weights = checked_file(&sidecar, &meta.weights_file, &meta.weights_hash, "weights")?;
-        Ok(Self { meta, sidecar, weights })
+        let whole = parse_json(&sidecar, &text, "checkpoint sidecar")?;
+        Ok((Self { meta, sidecar, weights }, whole))
     }
 
     /// Builds the network the checkpoint was trained with and loads its weights.

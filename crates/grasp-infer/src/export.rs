@@ -4,7 +4,7 @@
 //! (one image per call; `input_shape` in the JSON). Input prepared
 //! as the data pipeline does (`[depth, r, g, b]`, see `grasp_dataset::to_input`); output one
 //! tensor `[N, C_out, S, S]`, the full-scale maps stacked on the channels: quality, then the K
-//! angle-class scores (paper net) or cos 2theta and sin 2theta (GR-ConvNet), then width. A JSON
+//! angle-class scores or cos 2theta and sin 2theta (the net's angle head), then width. A JSON
 //! file beside the module (`model.pt.json`) says the same for programs.
 use crate::checkpoint::ModelCheckpoint;
 use crate::error::{InferError, Result};

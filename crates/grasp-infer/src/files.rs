@@ -7,7 +7,12 @@ use std::path::Path;
 
 pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
     let text = std::fs::read_to_string(path).map_err(|e| InferError::io(path, e))?;
-    serde_json::from_str(&text).map_err(|e| InferError::Json {
+    parse_json(path, &text, what)
+}
+
+/// `text`, read from `path`, as a `what`; the error names the file, line and column.
+pub fn parse_json<T: serde::de::DeserializeOwned>(path: &Path, text: &str, what: &str) -> Result<T> {
+    serde_json::from_str(text).map_err(|e| InferError::Json {
         path: path.to_path_buf(),
         message: format!("line {}, column {}: not a valid {what}: {e}", e.line(), e.column()),
     })

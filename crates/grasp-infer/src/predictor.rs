@@ -97,13 +97,7 @@ impl Predictor {
         let cropped = test_crop(sample, &self.crop);
         let mut input = Array3::<f32>::zeros((self.input.channels(), self.crop.size_px, self.crop.size_px));
         write_input(&cropped, self.input, input.view_mut());
-        let x = tch::Tensor::from_slice(input.as_slice().expect("a fresh array is contiguous")).view([
-            1,
-            self.input.channels() as i64,
-            self.crop.size_px as i64,
-            self.crop.size_px as i64,
-        ]);
-        let maps = self.output_maps(&x)?;
+        let maps = self.output_maps(&crate::maps::input_tensor(std::iter::once(&input), self.device))?;
         let grasps = to_original(&maps.decode(0, &self.decode)?, &cropped.transform);
         Ok(SamplePrediction { grasps, quality: maps.quality(0).to_owned(), transform: cropped.transform })
     }

@@ -49,15 +49,6 @@ pub enum AngleHead {
     CosSin,
 }
 
-impl AngleHead {
-    pub fn name(self) -> &'static str {
-        match self {
-            AngleHead::Classes => "classes",
-            AngleHead::CosSin => "cossin",
-        }
-    }
-}
-
 impl FromStr for AngleHead {
     type Err = NetError;
     fn from_str(s: &str) -> Result<Self, NetError> {

@@ -13,8 +13,8 @@
 //! pos_output, cos_output, sin_output, width_output: 2x2 convs (32 -> 1)   S
 //! ```
 //! With [`crate::AngleHead::Classes`] (not the official net) `cos_output` and `sin_output` give way
-//! to one `angle_output` of K maps. All convs have biases; weights Xavier-uniform as in the official code. No dropout (the official
-//! default).
+//! to one `angle_output` of K maps. All convs have biases; weights Xavier-uniform as in the
+//! official code. No dropout (the official default).
 use tch::{nn, Tensor};
 
 use crate::blocks::{AngleOut, ResBlock};

@@ -62,18 +62,12 @@ fn paper_net_variable_names() {
     let single = names(&NetConfig { multi_scale: false, ..cfg.clone() });
     assert!(single.iter().filter(|n| n.contains(".head.")).all(|n| n.starts_with("stage3.")));
     let cossin = names(&NetConfig { angle_head_override: Some(AngleHead::CosSin), ..cfg.clone() });
-    let swapped: Vec<String> = expected
-        .iter()
-        .flat_map(|n| match n.strip_suffix(".head.angle.weight").or(n.strip_suffix(".head.angle.bias")) {
-            Some(stage) => {
-                let what = n.rsplit('.').next().unwrap();
-                vec![format!("{stage}.head.cos.{what}"), format!("{stage}.head.sin.{what}")]
-            }
-            None => vec![n.clone()],
-        })
-        .collect::<std::collections::BTreeSet<_>>()
-        .into_iter()
-        .collect();
+    let mut swapped: Vec<String> = expected.iter().filter(|n| !n.contains(".head.angle.")).cloned().collect();
+    for s in 1..=3 {
+        swapped.extend(wb(&format!("stage{s}.head.cos")));
+        swapped.extend(wb(&format!("stage{s}.head.sin")));
+    }
+    swapped.sort();
     assert_eq!(cossin, swapped, "the cos/sin head swaps each head's angle conv for two");
     let tail = names(&NetConfig { tail: true, ..cfg.clone() });
     let mut with_tail = expected.clone();

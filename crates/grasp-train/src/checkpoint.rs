@@ -9,7 +9,7 @@ use crate::adam::Adam;
 use crate::ckfiles;
 use crate::config::TrainConfig;
 use crate::error::{Result, TrainError};
-use crate::fsutil::{fault_point, read_json, write_json, write_via_temp};
+use crate::fsutil::{fault_point, write_json, write_via_temp};
 use crate::schedule::Plateau;
 use grasp_dataset::CropConfig;
 use grasp_infer::checkpoint::{checked_file, ModelCheckpoint};
@@ -115,8 +115,7 @@ impl Checkpoint {
     /// ([`ModelCheckpoint::open`]: settings and weights checked), then its training parts, and
     /// checks the optimizer file it names.
     pub fn open(path: &Path) -> Result<Self> {
-        let model = ModelCheckpoint::open(path)?;
-        let meta: CheckpointMeta = read_json(&model.sidecar, "checkpoint sidecar")?;
+        let (model, meta): (ModelCheckpoint, CheckpointMeta) = ModelCheckpoint::open_with(path)?;
         let optimizer = match (&meta.optimizer_file, &meta.optimizer_hash) {
             (Some(f), Some(h)) => Some(checked_file(&model.sidecar, f, h, "optimizer state")?),
             _ => None,

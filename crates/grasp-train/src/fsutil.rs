@@ -45,7 +45,3 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     write_bytes(path, grasp_infer::files::json_text(path, value)?.as_bytes())
 }
-
-pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
-    Ok(grasp_infer::files::read_json(path, what)?)
-}
