@@ -20,7 +20,7 @@ mod report;
 mod run;
 mod stats;
 
-pub use matrix::{base_config, fingerprint, runs, Budget, RunResult, RunSpec, Variant, DATASETS};
+pub use matrix::{base_config, fingerprint, runs, Budget, CurvePoint, RunResult, RunSpec, Variant, DATASETS};
 pub use report::Context;
 pub use run::{reproduce, Progress, Request};
 pub use stats::{compare, Decoder, Spread, Verdict};

@@ -2,7 +2,7 @@
 use crate::ReproduceError;
 use grasp_labels::LabelMode;
 use grasp_net::ModelKind;
-use grasp_train::{DatasetKind, EvalReport, SplitKind, TrainConfig};
+use grasp_train::{DatasetKind, EvalReport, Fold, SplitKind, TrainConfig};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -103,8 +103,15 @@ impl Variant {
 }
 
 pub const QUICK_SIZE: usize = 96;
-pub const QUICK_EPOCHS: usize = 10;
-pub const QUICK_SYNTH_IMAGES: usize = 240;
+/// The quick budget's cap; runs end sooner once converged ([`QUICK_STOP_PATIENCE`]).
+pub const QUICK_EPOCHS: usize = 12;
+pub const QUICK_STOP_PATIENCE: usize = 3;
+/// The full budget's (the paper's 60 epochs, as a cap).
+const FULL_STOP_PATIENCE: usize = 10;
+/// Synthetic scenes that train (and validate) and that are held apart for the test: at least 200
+/// test scenes, so that one scene is half a point (issue 18).
+pub const QUICK_SYNTH_TRAIN: usize = 240;
+pub const SYNTH_TEST_SCENES: usize = 200;
 const QUICK_EXTRA_SYNTH: usize = 144;
 
 pub const DATASETS: [DatasetKind; 3] = [DatasetKind::Synthetic, DatasetKind::Cornell, DatasetKind::Jacquard];
@@ -132,7 +139,21 @@ pub struct RunResult {
     #[serde(default)]
     pub best_guess: Option<EvalReport>,
     pub train_wall_s: f64,
+    /// Epochs trained (fewer than the cap when the run converged first).
     pub epochs: usize,
+    #[serde(default)]
+    pub stopped_early: bool,
+    /// Validation success and training loss after each epoch: the run's learning curve.
+    #[serde(default)]
+    pub curve: Vec<CurvePoint>,
+}
+
+/// One epoch of a run's learning curve.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CurvePoint {
+    pub epoch: usize,
+    pub val_success: Option<f64>,
+    pub train_loss: f64,
 }
 
 /// The settings of a budget on one data set, before the variant is applied. Every variant and
@@ -145,21 +166,24 @@ pub fn base_config(
     work: &Path,
 ) -> TrainConfig {
     let mut c = match budget {
-        Budget::Full => TrainConfig::paper(dataset),
+        Budget::Full => {
+            let mut c = TrainConfig::paper(dataset);
+            c.stop_patience = Some(FULL_STOP_PATIENCE);
+            c.data.synth.count = 800 + SYNTH_TEST_SCENES;
+            c
+        }
         Budget::Quick => {
             let mut c = TrainConfig::quick(dataset);
             // 63 runs in about an hour on 2 quiet cores: 96 px inputs (the 224 px window
-            // resampled), the paper's width, few epochs. Calibrated on this machine: at half
-            // the width, 160 scenes and 8 epochs the paper net reached 6% on synthetic; at full
-            // width, 320 scenes and 12 epochs 41% (115 s a run, too slow for 63 runs).
+            // resampled), the paper's width, at most 12 epochs. The angle as cos/sin maps (the
+            // quick preset's): with the paper's K classes no variant learned how to turn at this
+            // budget (32-44 % on synthetic scenes; docs/training.md, "The angle head").
             c.size = QUICK_SIZE;
             c.epochs = QUICK_EPOCHS;
+            c.stop_patience = Some(QUICK_STOP_PATIENCE);
             c.lr_patience = 2;
             c.precision = grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cpu).precision;
-            c.data.synth.count = QUICK_SYNTH_IMAGES;
-            // The paper's K angle classes, as every finished run of docs/results had (the quick
-            // preset now takes cos/sin maps; moving the matrix to them retrains all 63 runs).
-            c.net.angle_head_override = None;
+            c.data.synth.count = QUICK_SYNTH_TRAIN + SYNTH_TEST_SCENES;
             c
         }
     };
@@ -168,6 +192,8 @@ pub fn base_config(
     match dataset {
         DatasetKind::Synthetic => {
             c.data.split = SplitKind::Image;
+            let n = c.data.synth.count;
+            c.data.train_fraction = (n - SYNTH_TEST_SCENES) as f64 / n as f64;
             c.data.path = Some(work.join("data").join(c.data.synth.cache_key()));
         }
         DatasetKind::Cornell => {
@@ -189,6 +215,10 @@ pub fn base_config(
     c
 }
 
+/// Every run, `seeds` of each configuration on each data set. On the real samples run `s` is
+/// also fold `s` of a `seeds`-fold cross-validation (object-wise on Jacquard), so that with two
+/// or more seeds every real image is tested once, by a model that never saw it; the folds are the
+/// same for every configuration.
 pub fn runs(budget: Budget, seeds: u64, cornell: &Path, jacquard: &Path, work: &Path) -> Vec<RunSpec> {
     let mut out = Vec::new();
     for dataset in DATASETS {
@@ -197,6 +227,9 @@ pub fn runs(budget: Budget, seeds: u64, cornell: &Path, jacquard: &Path, work: &
                 let mut config = base_config(budget, dataset, cornell, jacquard, work);
                 variant.apply(&mut config);
                 config.seed = seed;
+                if dataset != DatasetKind::Synthetic && seeds >= 2 {
+                    config.data.fold = Some(Fold { index: seed as usize, count: seeds as usize });
+                }
                 out.push(RunSpec { dataset, variant, seed, config });
             }
         }
@@ -239,6 +272,45 @@ mod tests {
             assert_eq!(r.config.data.path, first.config.data.path);
             assert_eq!(r.config.epochs, first.config.epochs);
             assert_eq!(r.config.size, first.config.size);
+        }
+    }
+
+    #[test]
+    fn synthetic_runs_test_on_200_held_apart_scenes() {
+        let p = Path::new("/data");
+        for budget in Budget::ALL {
+            let c = base_config(budget, DatasetKind::Synthetic, p, p, p);
+            let (train, test) = grasp_dataset::split::image_wise(
+                c.data.synth.count,
+                c.data.train_fraction,
+                c.data.split_seed,
+            );
+            assert_eq!(test.len(), SYNTH_TEST_SCENES, "{budget:?}");
+            assert!(train.len() >= QUICK_SYNTH_TRAIN, "{budget:?}: {} train", train.len());
+        }
+    }
+
+    #[test]
+    fn real_runs_are_the_folds_of_one_cross_validation() {
+        let p = Path::new("/data");
+        for r in runs(Budget::Quick, 3, p, p, p) {
+            let fold = r.config.data.fold;
+            if r.dataset == DatasetKind::Synthetic {
+                assert_eq!(fold, None);
+            } else {
+                assert_eq!(fold, Some(Fold { index: r.seed as usize, count: 3 }), "{:?}", r.dataset);
+            }
+        }
+        // One seed is no cross-validation: the fraction split stays.
+        assert!(runs(Budget::Quick, 1, p, p, p).iter().all(|r| r.config.data.fold.is_none()));
+    }
+
+    #[test]
+    fn quick_runs_learn_the_angle_as_cos_sin_and_end_by_convergence() {
+        let p = Path::new("/data");
+        for r in runs(Budget::Quick, 1, p, p, p) {
+            assert_eq!(r.config.net.angle_head(), grasp_net::AngleHead::CosSin, "{}", r.variant.name());
+            assert_eq!(r.config.stop_patience, Some(QUICK_STOP_PATIENCE));
         }
     }
 }

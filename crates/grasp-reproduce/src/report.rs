@@ -140,6 +140,75 @@ fn plots_for(
     Ok(vec![jp, ap, bp])
 }
 
+/// The learning curves of a data set: validation success after each epoch, per configuration
+/// the mean over the runs that trained that epoch (a converged run stops early).
+fn curves_plot(dir: &Path, results: &[RunResult], d: DatasetKind) -> Result<PathBuf, ReproduceError> {
+    let series: Vec<(String, Vec<(f64, f64)>)> = Variant::ALL
+        .iter()
+        .map(|&v| {
+            let runs: Vec<&RunResult> = results.iter().filter(|r| r.dataset == d && r.variant == v).collect();
+            let last = runs.iter().flat_map(|r| r.curve.iter().map(|p| p.epoch)).max().unwrap_or(0);
+            let pts = (1..=last)
+                .filter_map(|e| {
+                    let at: Vec<f64> = runs
+                        .iter()
+                        .filter_map(|r| r.curve.iter().find(|p| p.epoch == e).and_then(|p| p.val_success))
+                        .collect();
+                    (!at.is_empty()).then(|| (e as f64, at.iter().sum::<f64>() / at.len() as f64))
+                })
+                .collect();
+            (v.name().to_string(), pts)
+        })
+        .filter(|(_, pts): &(String, Vec<(f64, f64)>)| !pts.is_empty())
+        .collect();
+    let path = dir.join(format!("{}_learning_curves.png", d.name()));
+    let title = format!("{}: validation success after each epoch (mean over runs)", d.name());
+    plots::sweep_plot(&path, &title, "epoch", &series, false)
+        .map_err(|e| ReproduceError::train("plotting", &path, e))?;
+    Ok(path)
+}
+
+/// How a data set's runs were split and how long they trained, from the first run's settings.
+fn setup_row(out: &mut String, results: &[RunResult], d: DatasetKind) {
+    let rs = on_dataset(results, d);
+    let Some(r0) = rs.first() else { return };
+    let cfg: Option<grasp_train::TrainConfig> = serde_json::from_str(&r0.fingerprint).ok();
+    let (size, window, prec, extra) = cfg.as_ref().map_or(("?".into(), "?".into(), "?".into(), 0), |c| {
+        (
+            c.size.to_string(),
+            c.window_px.map_or(c.size.to_string(), |w| format!("{w:.0}")),
+            c.precision.name().to_string(),
+            c.data.extra_synthetic,
+        )
+    });
+    let wall = rs.iter().map(|r| r.train_wall_s).sum::<f64>() / rs.len() as f64;
+    let split = cfg.as_ref().map_or("?".to_string(), |c| match c.data.fold {
+        Some(f) => format!("{}-fold cross-validation ({}-wise; run s tests fold s)", f.count, c.data.split),
+        None => format!("{} split, {:.0}% train", c.data.split, 100.0 * c.data.train_fraction),
+    });
+    let epochs = cfg.as_ref().map_or("?".to_string(), |c| {
+        let mean = rs.iter().map(|r| r.epochs as f64).sum::<f64>() / rs.len() as f64;
+        let early = rs.iter().filter(|r| r.stopped_early).count();
+        match c.stop_patience {
+            Some(p) => format!(
+                "{mean:.1} of at most {} (patience {p}; {early} of {} runs converged before the cap)",
+                c.epochs,
+                rs.len()
+            ),
+            None => c.epochs.to_string(),
+        }
+    });
+    // Under cross-validation the test images of a configuration are its folds' together.
+    let images: usize = match cfg.as_ref().and_then(|c| c.data.fold) {
+        Some(_) => rs.iter().filter(|r| r.variant == r0.variant).map(|r| r.eval.summary.images).sum(),
+        None => r0.eval.summary.images,
+    };
+    let _ = writeln!(
+        out,
+        "| {d} | {size} | {window} | {epochs} | {prec} | {split}, + {extra} synthetic | {images} | {wall:.0} s |"
+    );
+}
+
 /// Writes `README.md`, `results.json` and the plots into `dir`; gives the README's path.
 pub fn write(dir: &Path, results: &[RunResult], ctx: &Context) -> Result<PathBuf, ReproduceError> {
     std::fs::create_dir_all(dir).map_err(|source| ReproduceError::io("create", dir, source))?;
@@ -166,35 +235,16 @@ pub fn write(dir: &Path, results: &[RunResult], ctx: &Context) -> Result<PathBuf
     );
     let _ = writeln!(out, "- seeds per configuration: {} (seed 0 .. {}); the split, data and schedule are the same for every seed and configuration of a data set", ctx.seeds, ctx.seeds - 1);
     let budget = match ctx.budget {
-        Budget::Quick => "quick: a reduced schedule for a 2-core CPU (smaller input, few epochs, bf16 mixed precision): far from the paper's 60 epochs at 224 px, so absolute rates are low and differences small; the `full` budget is the paper's schedule, for a GPU",
-        Budget::Full => "full: the paper's schedule (224 px, 60 epochs, Adam 1e-3, batch 8)",
+        Budget::Quick => "quick: a reduced schedule for a 2-core CPU (96 px inputs, at most 12 epochs, a run ending once its validation success has not improved for 3 epochs, bf16 mixed precision where the CPU computes it natively, the angle as cos/sin maps): far from the paper's 60 epochs at 224 px; the `full` budget is the paper's schedule, for a GPU",
+        Budget::Full => "full: the paper's schedule (224 px, at most 60 epochs, ending after 10 without a better validation loss, Adam 1e-3, batch 8, the paper's K angle classes)",
     };
     let _ = writeln!(out, "- budget: {budget}\n");
-    let _ = writeln!(out, "| data set | input px | crop window px | epochs | precision | train images (real + synthetic) | test images | mean train time / run |");
+    let _ = writeln!(out, "| data set | input px | crop window px | epochs trained | precision | train images (real + synthetic) | test images | mean train time / run |");
     let _ = writeln!(out, "|---|---|---|---|---|---|---|---|");
     for d in DATASETS {
-        let rs = on_dataset(results, d);
-        let Some(r0) = rs.first() else { continue };
-        let cfg: Option<grasp_train::TrainConfig> = serde_json::from_str(&r0.fingerprint).ok();
-        let (size, window, prec, extra) = cfg.as_ref().map_or(("?".into(), "?".into(), "?".into(), 0), |c| {
-            (
-                c.size.to_string(),
-                c.window_px.map_or(c.size.to_string(), |w| format!("{w:.0}")),
-                c.precision.name().to_string(),
-                c.data.extra_synthetic,
-            )
-        });
-        let wall = rs.iter().map(|r| r.train_wall_s).sum::<f64>() / rs.len() as f64;
-        let split = cfg.as_ref().map_or("?".to_string(), |c| {
-            format!("{} split, {:.0}% train", c.data.split, 100.0 * c.data.train_fraction)
-        });
-        let _ = writeln!(
-            out,
-            "| {d} | {size} | {window} | {} | {prec} | {split}, + {extra} synthetic | {} | {wall:.0} s |",
-            r0.epochs, r0.eval.summary.images
-        );
+        setup_row(&mut out, results, d);
     }
-    let _ = writeln!(out, "\nRates are success rates in % (mean ± standard deviation over seeds) on the held-apart test images; `J > t` at θ < 30°, `θ < a°` at J > 0.25 (SPEC.md's sweeps). With few test images one image is a large step: read the spread.\n");
+    let _ = writeln!(out, "\nRates are success rates in % (mean ± standard deviation over seeds; on the real samples the seeds are also the folds of the cross-validation, so the spread there includes which images were tested) on the held-apart test images; `J > t` at θ < 30°, `θ < a°` at J > 0.25 (SPEC.md's sweeps). With few test images one image is a large step: read the spread.\n");
     let _ = writeln!(out, "Configurations:\n");
     for v in Variant::ALL {
         let _ = writeln!(out, "- `{}`: {}", v.name(), v.describe());
@@ -204,6 +254,9 @@ pub fn write(dir: &Path, results: &[RunResult], ctx: &Context) -> Result<PathBuf
             continue;
         }
         let _ = writeln!(out, "\n## {d}\n");
+        let curves = curves_plot(dir, results, d)?;
+        let name = curves.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        let _ = writeln!(out, "![{name}]({name})\n");
         for dec in [Decoder::Default, Decoder::BestGuess] {
             let _ = writeln!(out, "### {}\n", dec.describe());
             table(&mut out, results, d, dec);

@@ -1,6 +1,6 @@
 //! Training and evaluating the matrix: each run once, a finished run of the same configuration
 //! (the same fingerprint) reused, so an interrupted reproduction continues where it stopped.
-use crate::matrix::{self, Budget, RunResult, RunSpec};
+use crate::matrix::{self, Budget, CurvePoint, RunResult, RunSpec};
 use crate::{report, to_json, write_atomic, ReproduceError};
 use grasp_net::Precision;
 use grasp_train::{DeviceKind, EvalOptions, EvalReport, EvalRequest, TrainConfig};
@@ -149,6 +149,8 @@ fn run_one(
         eval,
         train_wall_s: outcome.wall_s,
         epochs: outcome.epochs_completed,
+        stopped_early: outcome.stopped_early,
+        curve: learning_curve(cfg)?,
     };
     write_atomic(&result_path, &to_json(&result_path, &result)?)?;
     Ok(result)
@@ -181,6 +183,17 @@ fn best_guess(cfg: &TrainConfig, eval: &EvalReport) -> Result<EvalReport, Reprod
         });
     }
     Ok(out.report)
+}
+
+/// The run's epochs from its log.
+fn learning_curve(cfg: &TrainConfig) -> Result<Vec<CurvePoint>, ReproduceError> {
+    let log = grasp_train::RunLayout::new(&cfg.out).log();
+    let records =
+        grasp_train::log::read(&log).map_err(|e| ReproduceError::train("reading the log", &log, e))?;
+    Ok(records
+        .iter()
+        .map(|r| CurvePoint { epoch: r.epoch, val_success: r.val_success, train_loss: r.train_loss })
+        .collect())
 }
 
 fn read_result(path: &Path) -> Option<RunResult> {

@@ -1,8 +1,10 @@
 //! The run fingerprints are pinned: `result.json` files are keyed by them and reused across
-//! sessions, so a change throws away every finished run. The values were computed by the code
-//! before it moved out of `grasp-cli` (commit b5bc626): four configurations written out in
-//! `fixtures/fingerprints.tsv` (readable when one differs), and an FNV-1a hash of the lines of
-//! the whole matrix of both budgets, 3 seeds, on fixed paths.
+//! sessions, so a change throws away every finished run. The values are those of issue 18's
+//! matrix (cos/sin angle maps in the quick budget, runs ended by convergence, 200 synthetic test
+//! scenes, the real samples cross-validated; they replaced the pins of commit b5bc626 on
+//! purpose): four configurations written out in `fixtures/fingerprints.tsv` (readable when one
+//! differs), and an FNV-1a hash of the lines of the whole matrix of both budgets, 3 seeds, on
+//! fixed paths.
 //!
 //! A deliberate change of `TrainConfig` changes these values; then every finished run is trained
 //! again, and this test is the place to see that happen and to update the pins on purpose.
@@ -30,7 +32,7 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 }
 
 #[test]
-fn four_fingerprints_are_those_of_the_code_before_the_move() {
+fn four_fingerprints_are_the_pinned_ones() {
     let pinned = include_str!("fixtures/fingerprints.tsv");
     let lines = matrix_lines();
     let mut checked = 0;
@@ -47,12 +49,12 @@ fn four_fingerprints_are_those_of_the_code_before_the_move() {
 }
 
 #[test]
-fn the_whole_matrix_has_the_fingerprints_of_the_code_before_the_move() {
+fn the_whole_matrix_has_the_pinned_fingerprints() {
     let lines = matrix_lines();
     assert_eq!(lines.len(), 2 * 7 * 3 * 3);
     let all = lines.concat();
-    assert_eq!(all.len(), 138_531, "length of all fingerprint lines");
-    assert_eq!(fnv1a(all.as_bytes()), 0xf2f8_c998_6d51_b740, "hash of all fingerprint lines");
+    assert_eq!(all.len(), 144_363, "length of all fingerprint lines");
+    assert_eq!(fnv1a(all.as_bytes()), 0x8bcd_a0ef_3dc0_05be, "hash of all fingerprint lines");
 }
 
 #[test]

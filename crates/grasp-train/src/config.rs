@@ -168,7 +168,12 @@ pub struct TrainConfig {
     pub augment: AugmentConfig,
     /// sigma_a of the angle labels, in bins.
     pub sigma_a: f64,
+    /// The most epochs to train (the cap when `stop_patience` is set).
     pub epochs: usize,
+    /// Stop once `best` (by `select_by`) has not improved for this many epochs: a run's budget
+    /// by convergence, `epochs` its cap. `None`: always train `epochs`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop_patience: Option<usize>,
     pub batch: usize,
     pub lr: f64,
     /// ReduceLROnPlateau on the validation loss: factor and patience (epochs).
@@ -247,6 +252,7 @@ impl TrainConfig {
             augment: AugmentConfig::paper(),
             sigma_a: 1.0,
             epochs: 60,
+            stop_patience: None,
             batch: 8,
             lr: 1e-3,
             lr_factor: 0.1,
@@ -391,6 +397,9 @@ impl TrainConfig {
                 "epochs and batch must be at least 1 (got {} and {})",
                 self.epochs, self.batch
             ));
+        }
+        if self.stop_patience == Some(0) {
+            return bad("stop_patience must be at least 1 epoch".into());
         }
         if !(self.lr.is_finite() && self.lr > 0.0) {
             return bad(format!("the learning rate must be a positive number, got {}", self.lr));

@@ -171,10 +171,10 @@ pub fn test_split(
     }
 }
 
-/// Train / validation / test of the primary set; validation is drawn image-wise from the
-/// training part. With `train_fraction` 1 there is no test part, and validation doubles as it.
-pub fn make_split(primary: &dyn Dataset, data: &DataConfig) -> Split {
-    let (train_all, test) = match data.fold {
+/// (training and validation, test) of the primary set: the test fold of `data.fold`, else the
+/// `train_fraction` split. The one home of that rule for training and `grasp eval --split`.
+pub fn held_apart(primary: &dyn Dataset, data: &DataConfig) -> (Vec<usize>, Vec<usize>) {
+    match data.fold {
         Some(f) => grasp_dataset::split::k_fold(
             primary,
             f.count,
@@ -183,7 +183,13 @@ pub fn make_split(primary: &dyn Dataset, data: &DataConfig) -> Split {
             data.split_seed,
         ),
         None => test_split(primary, data.split, data.train_fraction, data.split_seed),
-    };
+    }
+}
+
+/// Train / validation / test of the primary set; validation is drawn image-wise from the
+/// training part. With `train_fraction` 1 there is no test part, and validation doubles as it.
+pub fn make_split(primary: &dyn Dataset, data: &DataConfig) -> Split {
+    let (train_all, test) = held_apart(primary, data);
     let mut shuffled = train_all.clone();
     shuffled.shuffle(&mut ChaCha8Rng::seed_from_u64(data.split_seed ^ 0x5A11_DA7E));
     let n_val = if data.val_fraction > 0.0 && train_all.len() > 1 {

@@ -1,9 +1,9 @@
 //! Evaluation of a trained network on a data set with the rectangle metric of `grasp-metrics`
 //! (every threshold of both sweeps in one pass), and the timing per image.
 use crate::checkpoint::{code_version, Checkpoint};
-use crate::config::{DatasetKind, SplitKind, SynthSpec};
+use crate::config::{DataConfig, DatasetKind, SplitKind, SynthSpec};
 use crate::data::Item;
-use crate::data::{loader, test_split, ItemMaker};
+use crate::data::{held_apart, loader, ItemMaker};
 use crate::error::{Result, TrainError};
 use grasp_core::Grasp;
 use grasp_dataset::CropTransform;
@@ -154,7 +154,8 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> Result<(EvalOutcome, Checkpoint
     let cfg = &ckpt.meta.config;
     let indices = match req.split {
         None => (0..ds.len()).collect(),
-        Some(kind) => test_split(ds.as_ref(), kind, cfg.data.train_fraction, cfg.data.split_seed).1,
+        // The run's own held-apart images: its test fold under cross-validation.
+        Some(kind) => held_apart(ds.as_ref(), &DataConfig { split: kind, ..cfg.data.clone() }).1,
     };
     if indices.is_empty() {
         return Err(TrainError::Config(format!("{}: no images to evaluate", path.display())));

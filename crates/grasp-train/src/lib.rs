@@ -52,6 +52,7 @@ pub mod layout;
 pub mod log;
 pub mod plots;
 pub mod report;
+mod resume;
 mod run_eval;
 mod runlock;
 pub mod schedule;

@@ -1,14 +1,15 @@
 //! The training loop: epochs of augmented batches, validation loss and success after each epoch,
 //! ReduceLROnPlateau, `best` and `last` checkpoints, the JSONL log, resume, and at the end the
 //! evaluation of `best` on the held-apart test images with report and plots.
-use crate::checkpoint::{self, code_version, Checkpoint, CheckpointMeta, FORMAT_VERSION};
+use crate::checkpoint::{self, code_version, CheckpointMeta, FORMAT_VERSION};
 use crate::config::{LrSchedule, Selection, TrainConfig};
-use crate::data::{input_tensor, loader, prepare, target_tensors, ItemMaker};
+use crate::data::{input_tensor, loader, prepare, target_tensors, Item, ItemMaker};
 use crate::engine::{Engine, StepLoss};
 use crate::error::{Result, TrainError};
 use crate::eval::EvalReport;
 use crate::layout::RunLayout;
 use crate::log::{self, EpochRecord};
+use crate::resume;
 use crate::run_eval::{final_evaluation, validate, write_split};
 use crate::schedule::{cosine_lr, Plateau};
 use grasp_infer::guard::panic_message;
@@ -70,6 +71,9 @@ pub struct TrainOutcome {
     pub best_checkpoint: PathBuf,
     pub last_checkpoint: PathBuf,
     pub epochs_completed: usize,
+    /// Ended by `stop_patience` before `epochs`.
+    #[serde(default)]
+    pub stopped_early: bool,
     pub resumed_from_epoch: Option<usize>,
     pub best_epoch: Option<usize>,
     pub best_val_loss: Option<f64>,
@@ -85,54 +89,35 @@ pub fn train(cfg: &TrainConfig) -> Result<TrainOutcome> {
     train_with(cfg, &TrainOptions::default(), &mut Silent)
 }
 
-/// Fields of two configurations whose JSON differs (dotted paths), ignoring those a resumed run
-/// may change.
-fn config_differences(a: &TrainConfig, b: &TrainConfig) -> Vec<String> {
-    let norm = |c: &TrainConfig| {
-        let mut c = c.clone();
-        c.epochs = 0;
-        c.threads = None;
-        c.workers = 0;
-        c.final_eval = false;
-        // Machine settings, not the experiment: a run may resume on another CPU.
-        c.precision = grasp_net::Precision::Fp32;
-        c.out = PathBuf::new();
-        serde_json::to_value(c).unwrap_or_default()
-    };
-    let mut out = Vec::new();
-    diff_values("", &norm(a), &norm(b), &mut out);
-    out
-}
-
-fn diff_values(prefix: &str, a: &serde_json::Value, b: &serde_json::Value, out: &mut Vec<String>) {
-    match (a, b) {
-        (serde_json::Value::Object(x), serde_json::Value::Object(y)) => {
-            let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
-            keys.sort();
-            keys.dedup();
-            for k in keys {
-                let p = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
-                match (x.get(k), y.get(k)) {
-                    (Some(u), Some(v)) => diff_values(&p, u, v, out),
-                    _ => out.push(p),
-                }
-            }
-        }
-        _ if a != b => out.push(prefix.to_string()),
-        _ => {}
-    }
-}
-
-struct State {
-    schedule: Plateau,
-    best_val_loss: Option<f64>,
+/// What the loop carries from epoch to epoch (and a checkpoint from run to resumed run).
+pub(crate) struct State {
+    pub(crate) schedule: Plateau,
+    pub(crate) best_val_loss: Option<f64>,
     /// Validation success of the best epoch (for `Selection::Success`).
-    best_val_success: Option<f64>,
-    best_epoch: Option<usize>,
-    start_epoch: usize,
+    pub(crate) best_val_success: Option<f64>,
+    pub(crate) best_epoch: Option<usize>,
+    pub(crate) start_epoch: usize,
 }
 
 impl State {
+    fn new(cfg: &TrainConfig) -> Self {
+        Self {
+            schedule: Plateau::new(cfg.lr, cfg.lr_factor, cfg.lr_patience, cfg.min_lr),
+            best_val_loss: None,
+            best_val_success: None,
+            best_epoch: None,
+            start_epoch: 0,
+        }
+    }
+
+    /// Whether `best` has not improved for `patience` epochs after `epochs_done` epochs.
+    fn converged(&self, patience: Option<usize>, epochs_done: usize) -> bool {
+        match (patience, self.best_epoch) {
+            (Some(p), Some(best)) => epochs_done >= best + p,
+            _ => false,
+        }
+    }
+
     /// Whether epoch `rec` beats the best so far under `select_by`.
     fn improves(&self, select_by: Selection, metric: f64, success: Option<f64>) -> bool {
         let lower_loss = self.best_val_loss.is_none_or(|b| metric < b);
@@ -193,77 +178,15 @@ pub fn train_with(
         tch::set_num_threads(t.max(1) as i32);
     }
     let device = cfg.device.device()?;
-
-    let resume_from = if opts.resume && layout.last().is_file() {
-        let ck = Checkpoint::open(&layout.last())?;
-        let diff = config_differences(&ck.meta.config, cfg);
-        if !diff.is_empty() {
-            return Err(TrainError::Config(format!(
-                "--resume: {} was trained with another configuration (differs in: {}); use the same flags \
-                 (only --epochs, --threads may change) or another --out",
-                layout.last().display(),
-                diff.join(", ")
-            )));
-        }
-        Some(ck)
-    } else {
-        if opts.resume {
-            obs.on_message(&format!(
-                "--resume: no checkpoint at {}, starting a new run",
-                layout.last().display()
-            ));
-        } else if layout.last().is_file() {
-            return Err(TrainError::Config(format!(
-                "{} already holds a run (checkpoints/last.json); pass --resume to continue it or choose another --out",
-                layout.root.display()
-            )));
-        }
-        None
-    };
-
+    let resume_from = resume::checkpoint_to_resume(cfg, opts, &layout, obs)?;
     let mut engine = Engine::new(&cfg.net, cfg.seed, device, cfg.precision, cfg.adam, cfg.lr, cfg.loss)?;
-    let mut st = State {
-        schedule: Plateau::new(cfg.lr, cfg.lr_factor, cfg.lr_patience, cfg.min_lr),
-        best_val_loss: None,
-        best_val_success: None,
-        best_epoch: None,
-        start_epoch: 0,
-    };
-    let mut history: Vec<EpochRecord> = Vec::new();
-    if let Some(ck) = &resume_from {
-        checkpoint::load_weights(&mut engine.vs, &ck.weights)?;
-        let opt = ck.optimizer.as_ref().ok_or_else(|| {
-            TrainError::checkpoint(
-                &ck.sidecar,
-                "a `last` checkpoint without optimizer state cannot be resumed",
-            )
-        })?;
-        checkpoint::load_optimizer(&mut engine.adam, opt)?;
-        st.schedule = ck.meta.schedule.clone();
-        st.best_val_loss = ck.meta.best_val_loss;
-        st.best_epoch = ck.meta.best_epoch;
-        st.start_epoch = ck.meta.epoch;
-        engine.adam.set_lr(st.schedule.lr);
-        history = log::truncate(&layout.log(), ck.meta.epoch)?;
-        st.best_val_success =
-            history.iter().find(|r| Some(r.epoch) == st.best_epoch).and_then(|r| r.val_success);
-    } else {
-        if let Some(init) = &cfg.init_from {
-            let ck = Checkpoint::open(init)?;
-            if ck.meta.net != cfg.net {
-                return Err(TrainError::Config(format!(
-                    "--init-from {}: its network ({:?}) is not the one to train ({:?})",
-                    ck.sidecar.display(),
-                    ck.meta.net,
-                    cfg.net
-                )));
-            }
-            checkpoint::load_weights(&mut engine.vs, &ck.weights)?;
-            obs.on_message(&format!("starting from the weights of {}", ck.sidecar.display()));
+    let (mut st, mut history) = match &resume_from {
+        Some(ck) => resume::restore(&mut engine, ck, &layout)?,
+        None => {
+            resume::start_fresh(cfg, &mut engine, &layout, obs)?;
+            (State::new(cfg), Vec::new())
         }
-        crate::fsutil::write_json(&layout.config(), cfg)?;
-        crate::fsutil::write_bytes(&layout.log(), b"")?;
-    }
+    };
 
     obs.on_message("preparing the data set");
     let data = prepare(cfg, &layout.root)?;
@@ -289,132 +212,37 @@ pub fn train_with(
     });
 
     let sweep = SweepConfig { top_n: cfg.top_n.max(1), ..SweepConfig::default() };
-    let total_steps = cfg.epochs * batches;
-    let warmup_steps = (cfg.warmup_frac.clamp(0.0, 1.0) * total_steps as f64).round() as usize;
-    let step_lr = |step: usize| cosine_lr(cfg.lr, cfg.min_lr, warmup_steps, total_steps, step);
+    let epochs = EpochRunner { cfg, layout: &layout, loader: &train_loader, batches };
+    let (mut epochs_done, mut stopped_early) = (st.start_epoch, false);
     for epoch in st.start_epoch..cfg.epochs {
-        if cfg.lr_schedule == LrSchedule::Cosine {
-            engine.adam.set_lr(step_lr(epoch * batches));
+        if st.converged(cfg.stop_patience, epoch) {
+            obs.on_message(&format!(
+                "converged: no better `best` in the {} epochs since epoch {}",
+                epoch - st.best_epoch.unwrap_or(0),
+                st.best_epoch.unwrap_or(0)
+            ));
+            stopped_early = true;
+            break;
         }
         let t0 = Instant::now();
-        let lr = engine.adam.lr();
-        let mut sum = StepLoss::default();
-        let (mut n_batches, mut samples) = (0usize, 0usize);
-        for (b, batch) in train_loader.epoch(epoch as u64).enumerate() {
-            if b >= batches {
-                break;
-            }
-            let items = batch?;
-            if cfg.lr_schedule == LrSchedule::Cosine {
-                engine.adam.set_lr(step_lr(epoch * batches + b));
-            }
-            let x = input_tensor(&items, device);
-            let targets = target_tensors(&items, device);
-            let loss =
-                match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| engine.step(&x, &targets))) {
-                    Ok(l) => l,
-                    Err(payload) => {
-                        let kept = layout.last().is_file().then(|| layout.last());
-                        return Err(TrainError::StepFailed {
-                            epoch: epoch + 1,
-                            batch: b + 1,
-                            message: panic_message(&payload),
-                            kept,
-                        });
-                    }
-                };
-            if !loss.total.is_finite() {
-                let kept = layout.last().is_file().then(|| layout.last());
-                return Err(TrainError::NonFiniteLoss {
-                    epoch: epoch + 1,
-                    batch: b + 1,
-                    value: loss.total,
-                    kept,
-                });
-            }
-            sum.total += loss.total;
-            sum.quality += loss.quality;
-            sum.angle += loss.angle;
-            sum.width += loss.width;
-            n_batches += 1;
-            samples += items.len();
-            obs.on_batch(&BatchProgress {
-                epoch: epoch + 1,
-                epochs: cfg.epochs,
-                batch: b + 1,
-                batches,
-                loss: loss.total,
-                epoch_loss: sum.total / n_batches as f64,
-                samples_per_s: samples as f64 / t0.elapsed().as_secs_f64().max(1e-9),
-            });
-        }
-        let train_s = t0.elapsed().as_secs_f64();
-        let nb = n_batches.max(1) as f64;
-        let mut rec = EpochRecord {
-            epoch: epoch + 1,
-            lr,
-            train_loss: sum.total / nb,
-            train_quality: sum.quality / nb,
-            train_angle: sum.angle / nb,
-            train_width: sum.width / nb,
-            val_loss: None,
-            val_quality: None,
-            val_angle: None,
-            val_width: None,
-            val_success: None,
-            val_jaccard_sweep: Default::default(),
-            val_angle_sweep: Default::default(),
-            samples,
-            samples_per_s: samples as f64 / train_s.max(1e-9),
-            epoch_s: 0.0,
-            best: false,
-        };
+        let mut rec = epochs.train(&mut engine, epoch, obs)?;
         if let Some(vl) = &val_loader {
             validate(&engine, cfg, vl, &sweep, &mut rec)?;
         }
-        let metric = rec.val_loss.unwrap_or(rec.train_loss);
-        if !metric.is_finite() {
-            let kept = layout.last().is_file().then(|| layout.last());
-            return Err(TrainError::NonFiniteLoss { epoch: epoch + 1, batch: 0, value: metric, kept });
-        }
-        let next_lr = st.schedule.step(metric);
-        if cfg.lr_schedule == LrSchedule::Plateau {
-            engine.adam.set_lr(next_lr);
-        }
-        if st.improves(cfg.select_by, metric, rec.val_success) {
-            st.best_val_loss = Some(metric);
-            st.best_val_success = rec.val_success;
-            st.best_epoch = Some(epoch + 1);
-            rec.best = true;
-        }
+        end_epoch(cfg, &layout, &mut engine, &mut st, &mut rec)?;
         rec.epoch_s = t0.elapsed().as_secs_f64();
-        // The log first: a kill before `last` switches is cut back to `last`'s epoch on resume.
-        log::append(&layout.log(), &rec)?;
-        if rec.best {
-            checkpoint::save(
-                &layout.checkpoints(),
-                "best",
-                &engine.vs,
-                None,
-                meta(cfg, "best", epoch + 1, Some(&rec), &st, engine.adam.step_count()),
-            )?;
-        }
-        checkpoint::save(
-            &layout.checkpoints(),
-            "last",
-            &engine.vs,
-            Some(&engine.adam),
-            meta(cfg, "last", epoch + 1, Some(&rec), &st, engine.adam.step_count()),
-        )?;
+        save_epoch(cfg, &layout, &engine, &st, &rec)?;
         obs.on_epoch(&rec);
         history.push(rec);
+        epochs_done = epoch + 1;
     }
 
     let mut outcome = TrainOutcome {
         run_dir: layout.root.clone(),
         best_checkpoint: layout.best(),
         last_checkpoint: layout.last(),
-        epochs_completed: cfg.epochs.max(st.start_epoch),
+        epochs_completed: epochs_done,
+        stopped_early,
         resumed_from_epoch: resume_from.as_ref().map(|c| c.meta.epoch),
         best_epoch: st.best_epoch,
         best_val_loss: st.best_val_loss,
@@ -433,4 +261,171 @@ pub fn train_with(
     outcome.wall_s = wall.elapsed().as_secs_f64();
     crate::fsutil::write_json(&layout.root.join("outcome.json"), &outcome)?;
     Ok(outcome)
+}
+
+/// One epoch's training batches: what the loop needs of the run to take its steps.
+struct EpochRunner<'a> {
+    cfg: &'a TrainConfig,
+    layout: &'a RunLayout,
+    loader: &'a grasp_dataset::Loader<Item>,
+    batches: usize,
+}
+
+impl EpochRunner<'_> {
+    /// The learning rate of the cosine schedule at global step `step`.
+    fn cosine_lr(&self, step: usize) -> f64 {
+        let total = self.cfg.epochs * self.batches;
+        let warmup = (self.cfg.warmup_frac.clamp(0.0, 1.0) * total as f64).round() as usize;
+        cosine_lr(self.cfg.lr, self.cfg.min_lr, warmup, total, step)
+    }
+
+    /// Trains epoch `epoch` (0-based); gives its record with the training losses filled in.
+    fn train(&self, engine: &mut Engine, epoch: usize, obs: &mut dyn TrainObserver) -> Result<EpochRecord> {
+        let (cfg, batches) = (self.cfg, self.batches);
+        let cosine = cfg.lr_schedule == LrSchedule::Cosine;
+        if cosine {
+            engine.adam.set_lr(self.cosine_lr(epoch * batches));
+        }
+        let t0 = Instant::now();
+        let lr = engine.adam.lr();
+        let device = engine.device;
+        let mut sum = StepLoss::default();
+        let (mut n_batches, mut samples) = (0usize, 0usize);
+        for (b, batch) in self.loader.epoch(epoch as u64).enumerate().take(batches) {
+            let items = batch?;
+            if cosine {
+                engine.adam.set_lr(self.cosine_lr(epoch * batches + b));
+            }
+            let loss = self.step(engine, &items, device, epoch, b)?;
+            sum.total += loss.total;
+            sum.quality += loss.quality;
+            sum.angle += loss.angle;
+            sum.width += loss.width;
+            n_batches += 1;
+            samples += items.len();
+            obs.on_batch(&BatchProgress {
+                epoch: epoch + 1,
+                epochs: cfg.epochs,
+                batch: b + 1,
+                batches,
+                loss: loss.total,
+                epoch_loss: sum.total / n_batches as f64,
+                samples_per_s: samples as f64 / t0.elapsed().as_secs_f64().max(1e-9),
+            });
+        }
+        let nb = n_batches.max(1) as f64;
+        Ok(EpochRecord {
+            epoch: epoch + 1,
+            lr,
+            train_loss: sum.total / nb,
+            train_quality: sum.quality / nb,
+            train_angle: sum.angle / nb,
+            train_width: sum.width / nb,
+            val_loss: None,
+            val_quality: None,
+            val_angle: None,
+            val_width: None,
+            val_success: None,
+            val_jaccard_sweep: Default::default(),
+            val_angle_sweep: Default::default(),
+            samples,
+            samples_per_s: samples as f64 / t0.elapsed().as_secs_f64().max(1e-9),
+            epoch_s: 0.0,
+            best: false,
+        })
+    }
+
+    /// One optimiser step; a panic inside libtorch or a non-finite loss becomes an error that
+    /// names the epoch, the batch and the checkpoint kept.
+    fn step(
+        &self,
+        engine: &mut Engine,
+        items: &[Item],
+        device: tch::Device,
+        epoch: usize,
+        b: usize,
+    ) -> Result<StepLoss> {
+        let x = input_tensor(items, device);
+        let targets = target_tensors(items, device);
+        let kept = || self.layout.last().is_file().then(|| self.layout.last());
+        let loss = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| engine.step(&x, &targets)))
+            .map_err(|payload| TrainError::StepFailed {
+                epoch: epoch + 1,
+                batch: b + 1,
+                message: panic_message(&payload),
+                kept: kept(),
+            })?;
+        if !loss.total.is_finite() {
+            return Err(TrainError::NonFiniteLoss {
+                epoch: epoch + 1,
+                batch: b + 1,
+                value: loss.total,
+                kept: kept(),
+            });
+        }
+        Ok(loss)
+    }
+}
+
+/// After validation: the plateau schedule steps on the validation loss (training loss without a
+/// validation part), and the epoch becomes `best` if it beats it under `select_by`.
+fn end_epoch(
+    cfg: &TrainConfig,
+    layout: &RunLayout,
+    engine: &mut Engine,
+    st: &mut State,
+    rec: &mut EpochRecord,
+) -> Result<()> {
+    let metric = rec.val_loss.unwrap_or(rec.train_loss);
+    if !metric.is_finite() {
+        let kept = layout.last().is_file().then(|| layout.last());
+        return Err(TrainError::NonFiniteLoss { epoch: rec.epoch, batch: 0, value: metric, kept });
+    }
+    let next_lr = st.schedule.step(metric);
+    if cfg.lr_schedule == LrSchedule::Plateau {
+        engine.adam.set_lr(next_lr);
+    }
+    if st.improves(cfg.select_by, metric, rec.val_success) {
+        st.best_val_loss = Some(metric);
+        st.best_val_success = rec.val_success;
+        st.best_epoch = Some(rec.epoch);
+        rec.best = true;
+    }
+    Ok(())
+}
+
+/// The epoch's log line, then `best` (if it is) and `last`.
+fn save_epoch(
+    cfg: &TrainConfig,
+    layout: &RunLayout,
+    engine: &Engine,
+    st: &State,
+    rec: &EpochRecord,
+) -> Result<()> {
+    // The log first: a kill before `last` switches is cut back to `last`'s epoch on resume.
+    log::append(&layout.log(), rec)?;
+    let step = engine.adam.step_count();
+    if rec.best {
+        let m = meta(cfg, "best", rec.epoch, Some(rec), st, step);
+        checkpoint::save(&layout.checkpoints(), "best", &engine.vs, None, m)?;
+    }
+    let m = meta(cfg, "last", rec.epoch, Some(rec), st, step);
+    checkpoint::save(&layout.checkpoints(), "last", &engine.vs, Some(&engine.adam), m)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_has_converged_once_best_is_patience_epochs_old() {
+        let mut st = State::new(&TrainConfig::quick(crate::DatasetKind::Synthetic));
+        assert!(!st.converged(Some(1), 5), "no best yet");
+        st.best_epoch = Some(3);
+        assert!(!st.converged(None, 100));
+        assert!(!st.converged(Some(3), 5));
+        assert!(st.converged(Some(3), 6));
+        assert!(st.converged(Some(1), 4));
+    }
 }

@@ -28,6 +28,22 @@ fn every_image_is_tested_once_and_finished_folds_are_reused() {
         }
     }
     assert_eq!(seen.len(), 10);
+    // `grasp eval --split` of a fold's checkpoint tests that fold's images, not a fraction split.
+    for f in &cv.per_fold {
+        let req = grasp_train::EvalRequest {
+            checkpoint: grasp_train::RunLayout::new(&f.run_dir).best(),
+            dataset: grasp_train::DatasetKind::Synthetic,
+            path: None,
+            split: Some(SplitKind::Object),
+            top_n: 1,
+            precision: grasp_net::Precision::Fp32,
+            device: tch::Device::Cpu,
+            options: Default::default(),
+        };
+        let (out, _) = grasp_train::evaluate_checkpoint(&req).unwrap();
+        let ids: Vec<String> = out.records.iter().map(|r| r.id.clone()).collect();
+        assert_eq!(ids, test_ids(&f.run_dir), "fold {}", f.fold);
+    }
     let pooled: f64 = cv.per_fold.iter().map(|f| f.success_rate * f.test_images as f64).sum::<f64>() / 10.0;
     assert!((cv.success_rate - pooled).abs() < 1e-12);
     assert!(dir.path().join("cv/cv.json").is_file());

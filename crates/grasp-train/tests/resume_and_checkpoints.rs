@@ -162,3 +162,36 @@ fn runs_started_together_in_one_process_each_give_the_weights_of_a_run_alone() {
         common::assert_same_weights(&alone, &got, &format!("in run {i} of three started together"));
     }
 }
+
+/// `stop_patience`: the run goes on exactly while `best` improved within the last N epochs, and
+/// a converged run, resumed, stops at once with the same state.
+#[test]
+fn a_run_with_stop_patience_ends_once_best_has_not_improved_for_that_many_epochs() {
+    let dir = tempfile::tempdir().unwrap();
+    for patience in [1, 2] {
+        let mut c = tiny(dir.path(), &format!("p{patience}"), 8);
+        c.stop_patience = Some(patience);
+        let out = train(&c).unwrap();
+        let log = grasp_train::log::read(&dir.path().join(format!("p{patience}/log.jsonl"))).unwrap();
+        assert_eq!(log.len(), out.epochs_completed);
+        let mut last_best = 0;
+        for r in &log {
+            assert!(r.epoch - last_best <= patience, "epoch {} ran {patience} epochs after best", r.epoch);
+            if r.best {
+                last_best = r.epoch;
+            }
+        }
+        assert_eq!(out.best_epoch, Some(last_best));
+        let converged = out.epochs_completed - last_best >= patience;
+        assert_eq!(out.stopped_early, converged && out.epochs_completed < 8, "{log:?}");
+        assert_eq!(out.stopped_early, out.epochs_completed < 8);
+        if out.stopped_early {
+            let again = train_with(&c, &TrainOptions { resume: true }, &mut Silent).unwrap();
+            assert!(again.stopped_early);
+            assert_eq!(again.epochs_completed, out.epochs_completed);
+        }
+    }
+    let mut zero = tiny(dir.path(), "p0", 2);
+    zero.stop_patience = Some(0);
+    assert!(train(&zero).unwrap_err().to_string().contains("stop_patience"));
+}

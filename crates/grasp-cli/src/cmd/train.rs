@@ -51,8 +51,12 @@ pub struct Args {
     /// Side of the crop window in original pixels, resampled to --size (default: --size, 1:1).
     #[arg(long, value_name = "PX")]
     pub window: Option<f64>,
+    /// The most epochs (the cap with --stop-patience).
     #[arg(long)]
     pub epochs: Option<usize>,
+    /// Stop when `best` has not improved for N epochs (a budget by convergence).
+    #[arg(long, value_name = "N")]
+    pub stop_patience: Option<usize>,
     #[arg(long)]
     pub batch: Option<usize>,
     #[arg(long)]
@@ -198,6 +202,9 @@ pub fn config_from_args(a: &Args) -> Result<TrainConfig> {
     }
     if let Some(v) = a.epochs {
         c.epochs = v;
+    }
+    if a.stop_patience.is_some() {
+        c.stop_patience = a.stop_patience;
     }
     if let Some(v) = a.batch {
         c.batch = v;
@@ -378,8 +385,9 @@ pub fn run(args: Args) -> Result<()> {
     let weights = grasp_train::Checkpoint::open(&outcome.best_checkpoint)
         .map_or_else(|_| outcome.best_checkpoint.clone(), |c| c.weights);
     println!(
-        "trained {} epochs in {:.0} s into {}",
+        "trained {} epochs{} in {:.0} s into {}",
         outcome.epochs_completed,
+        if outcome.stopped_early { " (converged: stopped by --stop-patience)" } else { "" },
         outcome.wall_s,
         outcome.run_dir.display()
     );
