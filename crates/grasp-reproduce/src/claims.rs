@@ -1,7 +1,7 @@
 //! The paper's three claims, each compared on every data set under both decoders, and their
 //! verdicts: a difference counts only when it is larger than the seeds' spread.
 use crate::matrix::{RunResult, Variant, DATASETS};
-use crate::report::{on_dataset, pct};
+use crate::report::{pct, test_images};
 use crate::stats::{self, compare, Decoder, Verdict};
 use grasp_train::DatasetKind;
 use std::collections::BTreeMap;
@@ -98,7 +98,7 @@ fn claim(out: &mut String, results: &[RunResult], comparisons: &[Comparison]) {
     let decoders = [Decoder::Default, Decoder::BestGuess];
     let mut verdicts: Vec<Vec<(DatasetKind, &'static str)>> = vec![Vec::new(); decoders.len()];
     for d in DATASETS {
-        let Some(images) = on_dataset(results, d).first().map(|r| r.eval.summary.images) else { continue };
+        let Some(images) = test_images(results, d) else { continue };
         let _ = writeln!(out, "- **{d}** ({images} test images):");
         for (k, dec) in decoders.into_iter().enumerate() {
             let _ = writeln!(out, "  - {}:", dec.describe());

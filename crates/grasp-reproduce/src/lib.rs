@@ -16,12 +16,14 @@
 //! ```
 mod claims;
 mod matrix;
+mod paper;
 mod report;
 mod run;
 mod stats;
 
 pub use matrix::{base_config, fingerprint, runs, Budget, CurvePoint, RunResult, RunSpec, Variant, DATASETS};
-pub use report::Context;
+pub use paper::{PaperFigure, PAPER_FIGURES};
+pub use report::{write as write_report, Context};
 pub use run::{reproduce, Progress, Request};
 pub use stats::{compare, Decoder, Spread, Verdict};
 

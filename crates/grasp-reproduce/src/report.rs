@@ -60,6 +60,47 @@ pub(crate) fn on_dataset(results: &[RunResult], d: DatasetKind) -> Vec<&RunResul
     results.iter().filter(|r| r.dataset == d).collect()
 }
 
+/// The images a configuration of `d` was tested on: one run's test part, or under
+/// cross-validation its folds' together (every image once). `None` without runs on `d`.
+pub(crate) fn test_images(results: &[RunResult], d: DatasetKind) -> Option<usize> {
+    let rs = on_dataset(results, d);
+    let r0 = rs.first()?;
+    let cfg: Option<grasp_train::TrainConfig> = serde_json::from_str(&r0.fingerprint).ok();
+    Some(match cfg.and_then(|c| c.data.fold) {
+        Some(_) => rs.iter().filter(|r| r.variant == r0.variant).map(|r| r.eval.summary.images).sum(),
+        None => r0.eval.summary.images,
+    })
+}
+
+/// Our rates beside the figures the paper's text gives ([`crate::paper`]).
+fn beside_the_paper(out: &mut String, results: &[RunResult]) {
+    let _ = writeln!(
+        out,
+        "## Beside the paper
+"
+    );
+    let _ = writeln!(out, "The paper's figures as its text states them (tables I and II, and the one point of fig. 9 given in words); its fig. 9, 10 and 11 are plots whose images the shared copy of the paper does not carry, so no other point of them is read here. The paper trained on the full data sets (Cornell 885 images, Jacquard 54k) at 224 px for its schedule; ours are the runs above, so the gap is the budget's and the data's as much as the method's. Our Cornell runs are image-wise, Jacquard object-wise.\n");
+    let _ = writeln!(out, "| data set | configuration | metric | the paper (read from the paper) | ours, decoder of training | ours, best guess |");
+    let _ = writeln!(out, "|---|---|---|---|---|---|");
+    for f in crate::paper::PAPER_FIGURES {
+        let ours =
+            |dec: Decoder| pct(stats::metric(results, f.dataset, f.variant, stats::jaccard(dec, f.jaccard)));
+        let _ = writeln!(
+            out,
+            "| {} | `{}` | J > {}, θ < 30° | {:.1} ({}, {}) | {} | {} |",
+            f.dataset,
+            f.variant.name(),
+            f.jaccard,
+            100.0 * f.rate,
+            f.split,
+            f.source,
+            ours(Decoder::Default),
+            ours(Decoder::BestGuess)
+        );
+    }
+    let _ = writeln!(out);
+}
+
 fn table(out: &mut String, results: &[RunResult], d: DatasetKind, dec: Decoder) {
     let head: Vec<String> = JACCARD_KEYS
         .iter()
@@ -116,7 +157,14 @@ fn plots_for(
     let series = |jac: bool| -> Vec<(String, BTreeMap<String, f64>)> {
         labels.iter().map(|&v| (v.name().to_string(), mean_sweep(results, d, v, dec, jac))).collect()
     };
-    let (js, as_) = (series(true), series(false));
+    let (mut js, as_) = (series(true), series(false));
+    for v in labels {
+        let pts = crate::paper::jaccard_points(d, v);
+        if !pts.is_empty() {
+            let map = pts.iter().map(|&(j, r)| (format!("{j:.2}"), r)).collect();
+            js.push((format!("{} (read from the paper)", v.name()), map));
+        }
+    }
     let jr: Vec<(String, &BTreeMap<String, f64>)> = js.iter().map(|(n, m)| (n.clone(), m)).collect();
     let ar: Vec<(String, &BTreeMap<String, f64>)> = as_.iter().map(|(n, m)| (n.clone(), m)).collect();
     let name = match dec {
@@ -171,7 +219,7 @@ fn curves_plot(dir: &Path, results: &[RunResult], d: DatasetKind) -> Result<Path
 /// How a data set's runs were split and how long they trained, from the first run's settings.
 fn setup_row(out: &mut String, results: &[RunResult], d: DatasetKind) {
     let rs = on_dataset(results, d);
-    let Some(r0) = rs.first() else { return };
+    let (Some(r0), Some(images)) = (rs.first(), test_images(results, d)) else { return };
     let cfg: Option<grasp_train::TrainConfig> = serde_json::from_str(&r0.fingerprint).ok();
     let (size, window, prec, extra) = cfg.as_ref().map_or(("?".into(), "?".into(), "?".into(), 0), |c| {
         (
@@ -198,11 +246,6 @@ fn setup_row(out: &mut String, results: &[RunResult], d: DatasetKind) {
             None => c.epochs.to_string(),
         }
     });
-    // Under cross-validation the test images of a configuration are its folds' together.
-    let images: usize = match cfg.as_ref().and_then(|c| c.data.fold) {
-        Some(_) => rs.iter().filter(|r| r.variant == r0.variant).map(|r| r.eval.summary.images).sum(),
-        None => r0.eval.summary.images,
-    };
     let _ = writeln!(
         out,
         "| {d} | {size} | {window} | {epochs} | {prec} | {split}, + {extra} synthetic | {images} | {wall:.0} s |"
@@ -270,6 +313,7 @@ pub fn write(dir: &Path, results: &[RunResult], ctx: &Context) -> Result<PathBuf
         }
     }
     let _ = writeln!(out);
+    beside_the_paper(&mut out, results);
     claims(&mut out, results);
     let json = dir.join("results.json");
     write_atomic(&json, &crate::to_json(&json, results)?)?;

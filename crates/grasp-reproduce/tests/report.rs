@@ -1,0 +1,42 @@
+//! The report of a finished reproduction (the repository's own `docs/results/results.json`)
+//! rewritten into a temporary folder: every section, plot and paper figure is there.
+use grasp_reproduce::{write_report, Budget, Context, RunResult, PAPER_FIGURES};
+use std::path::Path;
+
+#[test]
+fn the_report_of_the_committed_results_has_every_section_plot_and_paper_figure() {
+    let json = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/results/results.json");
+    let results: Vec<RunResult> = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert!(!results.is_empty());
+    let dir = tempfile::tempdir().unwrap();
+    let ctx = Context {
+        command: "test".into(),
+        budget: Budget::Quick,
+        device: grasp_train::DeviceKind::Cpu,
+        wall_s: 0.0,
+        seeds: 3,
+    };
+    let readme = write_report(dir.path(), &results, &ctx).unwrap();
+    let text = std::fs::read_to_string(&readme).unwrap();
+    for section in ["## synthetic", "## cornell", "## jacquard", "## Beside the paper", "## The claims"] {
+        assert!(text.contains(section), "no {section}");
+    }
+    for d in ["synthetic", "cornell", "jacquard"] {
+        let curves = format!("{d}_learning_curves.png");
+        assert!(text.contains(&format!("![{curves}]({curves})")), "{curves} not shown");
+        assert!(dir.path().join(&curves).is_file(), "{curves} not written");
+    }
+    for f in PAPER_FIGURES {
+        let row = format!(
+            "| {} | `{}` | J > {}, θ < 30° | {:.1} (",
+            f.dataset,
+            f.variant.name(),
+            f.jaccard,
+            100.0 * f.rate
+        );
+        assert!(text.contains(&row), "no row {row}");
+    }
+    let back: Vec<RunResult> =
+        serde_json::from_slice(&std::fs::read(dir.path().join("results.json")).unwrap()).unwrap();
+    assert_eq!(back.len(), results.len());
+}
