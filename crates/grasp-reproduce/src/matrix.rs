@@ -105,7 +105,12 @@ impl Variant {
 pub const QUICK_SIZE: usize = 96;
 /// The quick budget's cap; runs end sooner once converged ([`QUICK_STOP_PATIENCE`]).
 pub const QUICK_EPOCHS: usize = 12;
-pub const QUICK_STOP_PATIENCE: usize = 3;
+/// Patience 3 on 24 validation scenes stopped runs at epoch 6-9 on noise (one scene is 4
+/// points): 4 epochs on 48.
+pub const QUICK_STOP_PATIENCE: usize = 4;
+/// The real samples' runs train a fixed number of epochs: their 2-3 validation images cannot
+/// tell a converged run from a lucky epoch.
+const QUICK_REAL_EPOCHS: usize = 10;
 /// The full budget's (the paper's 60 epochs, as a cap).
 const FULL_STOP_PATIENCE: usize = 10;
 /// Synthetic scenes that train (and validate) and that are held apart for the test: at least 200
@@ -194,6 +199,7 @@ pub fn base_config(
             c.data.split = SplitKind::Image;
             let n = c.data.synth.count;
             c.data.train_fraction = (n - SYNTH_TEST_SCENES) as f64 / n as f64;
+            c.data.val_fraction = 0.2;
             c.data.path = Some(work.join("data").join(c.data.synth.cache_key()));
         }
         DatasetKind::Cornell => {
@@ -211,6 +217,10 @@ pub fn base_config(
             // Jacquard's 1024 px views show the object over about 600 px.
             c.window_px = Some(if budget == Budget::Quick { 640.0 } else { 1024.0 });
         }
+    }
+    if budget == Budget::Quick && dataset != DatasetKind::Synthetic {
+        c.stop_patience = None;
+        c.epochs = QUICK_REAL_EPOCHS;
     }
     c
 }
@@ -306,11 +316,12 @@ mod tests {
     }
 
     #[test]
-    fn quick_runs_learn_the_angle_as_cos_sin_and_end_by_convergence() {
+    fn quick_runs_learn_the_angle_as_cos_sin_and_synthetic_ones_end_by_convergence() {
         let p = Path::new("/data");
         for r in runs(Budget::Quick, 1, p, p, p) {
             assert_eq!(r.config.net.angle_head(), grasp_net::AngleHead::CosSin, "{}", r.variant.name());
-            assert_eq!(r.config.stop_patience, Some(QUICK_STOP_PATIENCE));
+            let patience = (r.dataset == DatasetKind::Synthetic).then_some(QUICK_STOP_PATIENCE);
+            assert_eq!(r.config.stop_patience, patience, "{}", r.dataset);
         }
     }
 }

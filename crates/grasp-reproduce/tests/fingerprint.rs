@@ -53,8 +53,8 @@ fn the_whole_matrix_has_the_pinned_fingerprints() {
     let lines = matrix_lines();
     assert_eq!(lines.len(), 2 * 7 * 3 * 3);
     let all = lines.concat();
-    assert_eq!(all.len(), 144_363, "length of all fingerprint lines");
-    assert_eq!(fnv1a(all.as_bytes()), 0x8bcd_a0ef_3dc0_05be, "hash of all fingerprint lines");
+    assert_eq!(all.len(), 143_607, "length of all fingerprint lines");
+    assert_eq!(fnv1a(all.as_bytes()), 0x64d5_b377_79ac_440d, "hash of all fingerprint lines");
 }
 
 #[test]
