@@ -15,6 +15,7 @@
 //! println!("report: {}", readme.display());
 //! ```
 mod claims;
+pub mod label_study;
 mod matrix;
 mod paper;
 mod report;

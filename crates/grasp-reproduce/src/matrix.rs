@@ -127,6 +127,9 @@ pub struct RunSpec {
     pub variant: Variant,
     pub seed: u64,
     pub config: TrainConfig,
+    /// `Some(px)` for a run of the label study at another input size ([`crate::label_study`]),
+    /// `None` for the main matrix.
+    pub size_px: Option<usize>,
 }
 
 /// What one run leaves in `result.json`.
@@ -143,6 +146,9 @@ pub struct RunResult {
     /// that a net whose quality map is still faint is judged on where it points.
     #[serde(default)]
     pub best_guess: Option<EvalReport>,
+    /// The label study's input size ([`RunSpec::size_px`]); absent for the main matrix.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub size_px: Option<usize>,
     pub train_wall_s: f64,
     /// Epochs trained (fewer than the cap when the run converged first).
     pub epochs: usize,
@@ -240,7 +246,7 @@ pub fn runs(budget: Budget, seeds: u64, cornell: &Path, jacquard: &Path, work: &
                 if dataset != DatasetKind::Synthetic && seeds >= 2 {
                     config.data.fold = Some(Fold { index: seed as usize, count: seeds as usize });
                 }
-                out.push(RunSpec { dataset, variant, seed, config });
+                out.push(RunSpec { dataset, variant, seed, config, size_px: None });
             }
         }
     }

@@ -253,7 +253,13 @@ fn setup_row(out: &mut String, results: &[RunResult], d: DatasetKind) {
 }
 
 /// Writes `README.md`, `results.json` and the plots into `dir`; gives the README's path.
-pub fn write(dir: &Path, results: &[RunResult], ctx: &Context) -> Result<PathBuf, ReproduceError> {
+/// `study` holds the label study's runs ([`crate::label_study`]; `label_study.json`).
+pub fn write(
+    dir: &Path,
+    results: &[RunResult],
+    study: &[RunResult],
+    ctx: &Context,
+) -> Result<PathBuf, ReproduceError> {
     std::fs::create_dir_all(dir).map_err(|source| ReproduceError::io("create", dir, source))?;
     let mut out = String::new();
     let _ = writeln!(out, "# Reproducing the paper's claims\n");
@@ -314,9 +320,12 @@ pub fn write(dir: &Path, results: &[RunResult], ctx: &Context) -> Result<PathBuf
     }
     let _ = writeln!(out);
     beside_the_paper(&mut out, results);
+    crate::label_study::section(&mut out, results, study);
     claims(&mut out, results);
     let json = dir.join("results.json");
     write_atomic(&json, &crate::to_json(&json, results)?)?;
+    let study_json = dir.join("label_study.json");
+    write_atomic(&study_json, &crate::to_json(&study_json, study)?)?;
     let readme = dir.join("README.md");
     write_atomic(&readme, out.as_bytes())?;
     Ok(readme)

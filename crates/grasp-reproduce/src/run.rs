@@ -26,6 +26,8 @@ pub struct Request {
     pub variants: Vec<String>,
     /// libtorch threads (none: libtorch's choice).
     pub threads: Option<usize>,
+    /// Input sizes of the label study ([`crate::label_study`]); empty: not run.
+    pub label_sizes: Vec<usize>,
     /// The command line the report names.
     pub command: String,
 }
@@ -44,6 +46,7 @@ impl Request {
             datasets: Vec::new(),
             variants: Vec::new(),
             threads: None,
+            label_sizes: Vec::new(),
             command: "grasp reproduce".into(),
         }
     }
@@ -60,11 +63,18 @@ impl Request {
                 return Err(ReproduceError::NoDataset(self.datasets.clone()));
             }
         }
+        specs.extend(crate::label_study::label_runs(self.budget, self.seeds, &self.label_sizes, &self.work));
         if !self.variants.is_empty() {
             specs.retain(|s| self.variants.iter().any(|v| v == s.variant.name()));
             if specs.is_empty() {
                 return Err(ReproduceError::NoVariant(self.variants.clone()));
             }
+        }
+        // A size the network cannot take fails here, not after an hour of other runs.
+        for spec in specs.iter().filter(|s| s.size_px.is_some()) {
+            spec.config
+                .validate()
+                .map_err(|e| ReproduceError::train("checking", &self.config(spec).out, e))?;
         }
         Ok(specs)
     }
@@ -74,8 +84,11 @@ impl Request {
         let mut cfg = spec.config.clone();
         cfg.device = self.device;
         cfg.threads = self.threads;
-        cfg.out =
-            self.work.join(spec.dataset.name()).join(spec.variant.name()).join(format!("seed{}", spec.seed));
+        let dataset = match spec.size_px {
+            Some(px) => format!("{}-{px}px", spec.dataset.name()),
+            None => spec.dataset.name().to_string(),
+        };
+        cfg.out = self.work.join(dataset).join(spec.variant.name()).join(format!("seed{}", spec.seed));
         cfg
     }
 }
@@ -113,7 +126,9 @@ pub fn reproduce(req: &Request, progress: &mut dyn FnMut(Progress)) -> Result<Pa
         wall_s: started.elapsed().as_secs_f64(),
         seeds: req.seeds,
     };
-    report::write(&req.out, &results, &ctx)
+    let (study, main): (Vec<RunResult>, Vec<RunResult>) =
+        results.into_iter().partition(|r| r.size_px.is_some());
+    report::write(&req.out, &main, &study, &ctx)
 }
 
 /// Trains and evaluates one run, or reads the result of an earlier identical run.
@@ -144,6 +159,7 @@ fn run_one(
         dataset: spec.dataset,
         variant: spec.variant,
         seed: spec.seed,
+        size_px: spec.size_px,
         fingerprint,
         best_guess: Some(best_guess(cfg, &eval)?),
         eval,

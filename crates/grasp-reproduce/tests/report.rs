@@ -16,9 +16,16 @@ fn the_report_of_the_committed_results_has_every_section_plot_and_paper_figure()
         wall_s: 0.0,
         seeds: 3,
     };
-    let readme = write_report(dir.path(), &results, &ctx).unwrap();
+    let readme = write_report(dir.path(), &results, &[], &ctx).unwrap();
     let text = std::fs::read_to_string(&readme).unwrap();
-    for section in ["## synthetic", "## cornell", "## jacquard", "## Beside the paper", "## The claims"] {
+    for section in [
+        "## synthetic",
+        "## cornell",
+        "## jacquard",
+        "## Beside the paper",
+        "## The label claim at other input sizes",
+        "## The claims",
+    ] {
         assert!(text.contains(section), "no {section}");
     }
     for d in ["synthetic", "cornell", "jacquard"] {
@@ -39,4 +46,47 @@ fn the_report_of_the_committed_results_has_every_section_plot_and_paper_figure()
     let back: Vec<RunResult> =
         serde_json::from_slice(&std::fs::read(dir.path().join("results.json")).unwrap()).unwrap();
     assert_eq!(back.len(), results.len());
+}
+
+/// The label study's section: the committed synthetic label runs copied as a "112 px" study give
+/// the same order at both sizes; with the `paper` copies' successes zeroed the order changes.
+#[test]
+fn the_label_study_says_whether_the_ranking_changes_with_the_size() {
+    let json = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/results/results.json");
+    let results: Vec<RunResult> = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let labels = grasp_reproduce::label_study::LABEL_VARIANTS;
+    let study: Vec<RunResult> = results
+        .iter()
+        .filter(|r| r.dataset == grasp_train::DatasetKind::Synthetic && labels.contains(&r.variant))
+        .cloned()
+        .map(|mut r| {
+            r.size_px = Some(112);
+            r
+        })
+        .collect();
+    assert_eq!(study.len(), 9);
+    let ctx = Context {
+        command: "test".into(),
+        budget: Budget::Quick,
+        device: grasp_train::DeviceKind::Cpu,
+        wall_s: 0.0,
+        seeds: 3,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(write_report(dir.path(), &results, &study, &ctx).unwrap()).unwrap();
+    assert!(text.contains("- 112 px: `"), "{text}");
+    assert!(text.contains("**Ranking across sizes: the same order at every size**"));
+    assert!(dir.path().join("label_study.json").is_file());
+
+    let worse: Vec<RunResult> = study
+        .into_iter()
+        .map(|mut r| {
+            if r.variant == grasp_reproduce::Variant::Paper {
+                r.eval.summary.success_rate = -1.0;
+            }
+            r
+        })
+        .collect();
+    let text = std::fs::read_to_string(write_report(dir.path(), &results, &worse, &ctx).unwrap()).unwrap();
+    assert!(text.contains("**Ranking across sizes: the order changes with the input size**"), "{text}");
 }

@@ -44,6 +44,10 @@ pub struct Args {
     /// libtorch threads (default: libtorch's choice).
     #[arg(long)]
     threads: Option<usize>,
+    /// Also the label study: the paper net with each label mode on the synthetic scenes at
+    /// these input sizes (comma separated px, e.g. 112,224), and whether their ranking changes.
+    #[arg(long, value_delimiter = ',', value_name = "PX")]
+    label_sizes: Vec<usize>,
 }
 
 fn shared_dataset(name: &str) -> PathBuf {
@@ -64,6 +68,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         datasets: args.datasets,
         variants: args.variants,
         threads: args.threads,
+        label_sizes: args.label_sizes,
         command: std::env::var("GRASP_INVOKED_AS")
             .unwrap_or_else(|_| std::env::args().collect::<Vec<_>>().join(" ")),
     };
@@ -75,8 +80,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 fn print_progress(p: Progress) {
     match p {
         Progress::Run { index, total, spec, elapsed_s } => eprintln!(
-            "[{index}/{total}] {} / {} / seed {} ({elapsed_s:.0} s so far)",
+            "[{index}/{total}] {}{} / {} / seed {} ({elapsed_s:.0} s so far)",
             spec.dataset,
+            spec.size_px.map_or(String::new(), |px| format!(" at {px} px")),
             spec.variant.name(),
             spec.seed
         ),

@@ -1,0 +1,150 @@
+//! The label claim at other input sizes (issue 18, item 4): the paper net with ggt, binary and
+//! 2-D Gaussian labels on the synthetic scenes at each size of `--label-sizes` (the paper's is
+//! 224 px), the same seeds, data and schedule as the main matrix's synthetic runs but for the
+//! input size, and whether the ranking of the three changes with the size. The main matrix's own
+//! synthetic runs are the first size of the comparison.
+use crate::matrix::{base_config, Budget, RunResult, RunSpec, Variant};
+use crate::report::pct;
+use crate::stats::{self, compare, Decoder, Verdict};
+use grasp_train::DatasetKind;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// The three label modes, as configurations of the matrix.
+pub const LABEL_VARIANTS: [Variant; 3] = [Variant::Paper, Variant::BinaryLabels, Variant::Gauss2dLabels];
+
+/// The study's runs: every label mode, seed and size on the synthetic scenes.
+pub fn label_runs(budget: Budget, seeds: u64, sizes: &[usize], work: &Path) -> Vec<RunSpec> {
+    let mut out = Vec::new();
+    for &size in sizes {
+        for variant in LABEL_VARIANTS {
+            for seed in 0..seeds {
+                let mut config = base_config(budget, DatasetKind::Synthetic, work, work, work);
+                variant.apply(&mut config);
+                config.size = size;
+                config.seed = seed;
+                out.push(RunSpec {
+                    dataset: DatasetKind::Synthetic,
+                    variant,
+                    seed,
+                    config,
+                    size_px: Some(size),
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The input size of a run (from its fingerprint), for the main matrix's runs.
+fn size_of(r: &RunResult) -> Option<usize> {
+    r.size_px
+        .or_else(|| serde_json::from_str::<grasp_train::TrainConfig>(&r.fingerprint).ok().map(|c| c.size))
+}
+
+/// The label modes at one size ranked by success at J > 0.25 (decoder of training), best first,
+/// with whether each step down is larger than the seeds' spread.
+fn ranking(at: &[RunResult]) -> Option<(Vec<Variant>, String)> {
+    let pick = stats::success(Decoder::Default);
+    let mut scored: Vec<(Variant, stats::Spread)> = LABEL_VARIANTS
+        .iter()
+        .map(|&v| stats::metric(at, DatasetKind::Synthetic, v, &pick).map(|s| (v, s)))
+        .collect::<Option<_>>()?;
+    scored.sort_by(|a, b| b.1.mean.total_cmp(&a.1.mean));
+    let mut text = format!("`{}` {}", scored[0].0.name(), pct(Some(scored[0].1)));
+    for w in scored.windows(2) {
+        let sep = if compare(&w[0].1, &w[1].1) == Verdict::Higher { " > " } else { " ≈ " };
+        let _ = write!(text, "{sep}`{}` {}", w[1].0.name(), pct(Some(w[1].1)));
+    }
+    Some((scored.iter().map(|s| s.0).collect(), text))
+}
+
+/// The report's section: per size the three label modes and their ranking, then whether it
+/// changes. `main` is the main matrix's results, `study` the study's.
+pub(crate) fn section(out: &mut String, main: &[RunResult], study: &[RunResult]) {
+    let _ = writeln!(out, "## The label claim at other input sizes\n");
+    if study.is_empty() {
+        let _ = writeln!(out, "Not run in this invocation: `--label-sizes 112,224` trains the paper net with each label mode on the synthetic scenes at those sizes (9 runs a size; 224 px is about 4x the time of 112 px).\n");
+        return;
+    }
+    let _ = writeln!(out, "The paper net with each label mode on the synthetic scenes; everything but the input size as in the main matrix (the same 224 px window, resampled). Ranked by success at J > 0.25 (decoder of training): `>` a step larger than the seeds' spread, `≈` within it.\n");
+    let mut sizes: Vec<usize> = main
+        .iter()
+        .filter(|r| r.dataset == DatasetKind::Synthetic && LABEL_VARIANTS.contains(&r.variant))
+        .chain(study)
+        .filter_map(size_of)
+        .collect();
+    sizes.sort_unstable();
+    sizes.dedup();
+    let _ = writeln!(out, "| input px | configuration | J > 0.25 | J > 0.45 | θ < 10° | runs |");
+    let _ = writeln!(out, "|---|---|---|---|---|---|");
+    let mut rankings = Vec::new();
+    for size in sizes {
+        let at: Vec<RunResult> = main
+            .iter()
+            .filter(|r| r.dataset == DatasetKind::Synthetic && r.size_px.is_none())
+            .chain(study)
+            .filter(|r| size_of(r) == Some(size))
+            .cloned()
+            .collect();
+        for v in LABEL_VARIANTS {
+            let m = |pick: &dyn Fn(&RunResult) -> Option<f64>| {
+                pct(stats::metric(&at, DatasetKind::Synthetic, v, pick))
+            };
+            let runs = at.iter().filter(|r| r.variant == v).count();
+            let (j25, j45) =
+                (stats::jaccard(Decoder::Default, "0.25"), stats::jaccard(Decoder::Default, "0.45"));
+            let a10 = stats::angle(Decoder::Default, "10");
+            let _ = writeln!(
+                out,
+                "| {size} | `{}` | {} | {} | {} | {runs} |",
+                v.name(),
+                m(&j25),
+                m(&j45),
+                m(&a10)
+            );
+        }
+        if let Some(r) = ranking(&at) {
+            rankings.push((size, r));
+        }
+    }
+    let _ = writeln!(out);
+    for (size, (_, text)) in &rankings {
+        let _ = writeln!(out, "- {size} px: {text}");
+    }
+    let orders: Vec<&Vec<Variant>> = rankings.iter().map(|(_, (order, _))| order).collect();
+    let verdict = match orders.as_slice() {
+        [] | [_] => "not measurable: fewer than two sizes have all three label modes".to_string(),
+        [first, rest @ ..] if rest.iter().all(|o| o == first) => "the same order at every size".to_string(),
+        _ => "the order changes with the input size".to_string(),
+    };
+    let _ = writeln!(out, "- **Ranking across sizes: {verdict}** (by the means; read the spread above).\n");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_study_is_the_three_label_modes_at_each_size_with_every_seed() {
+        let runs = label_runs(Budget::Quick, 3, &[112, 224], Path::new("/w"));
+        assert_eq!(runs.len(), 2 * 3 * 3);
+        let base = base_config(
+            Budget::Quick,
+            DatasetKind::Synthetic,
+            Path::new("/w"),
+            Path::new("/w"),
+            Path::new("/w"),
+        );
+        for r in &runs {
+            assert_eq!(r.config.size, r.size_px.unwrap());
+            assert_eq!(r.dataset, DatasetKind::Synthetic);
+            // Only the size (and the variant's labels) differ from the main matrix's run.
+            let mut same = r.config.clone();
+            same.size = base.size;
+            same.labels = base.labels;
+            same.seed = base.seed;
+            assert_eq!(crate::fingerprint(&same), crate::fingerprint(&base));
+        }
+    }
+}
