@@ -3,19 +3,23 @@
 use grasp_reproduce::{write_report, Budget, Context, RunResult, PAPER_FIGURES};
 use std::path::Path;
 
+fn context() -> Context {
+    Context {
+        command: "test".into(),
+        budget: Budget::Quick,
+        device: grasp_train::DeviceKind::Cpu,
+        wall_s: 0.0,
+        seeds: 3,
+    }
+}
+
 #[test]
 fn the_report_of_the_committed_results_has_every_section_plot_and_paper_figure() {
     let json = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/results/results.json");
     let results: Vec<RunResult> = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     assert!(!results.is_empty());
     let dir = tempfile::tempdir().unwrap();
-    let ctx = Context {
-        command: "test".into(),
-        budget: Budget::Quick,
-        device: grasp_train::DeviceKind::Cpu,
-        wall_s: 0.0,
-        seeds: 3,
-    };
+    let ctx = context();
     let readme = write_report(dir.path(), &results, &[], &ctx).unwrap();
     let text = std::fs::read_to_string(&readme).unwrap();
     for section in [
@@ -65,13 +69,7 @@ fn the_label_study_says_whether_the_ranking_changes_with_the_size() {
         })
         .collect();
     assert_eq!(study.len(), 9);
-    let ctx = Context {
-        command: "test".into(),
-        budget: Budget::Quick,
-        device: grasp_train::DeviceKind::Cpu,
-        wall_s: 0.0,
-        seeds: 3,
-    };
+    let ctx = context();
     let dir = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(write_report(dir.path(), &results, &study, &ctx).unwrap()).unwrap();
     assert!(text.contains("- 112 px: `"), "{text}");
