@@ -43,8 +43,9 @@
 //! # Checkpoint keys
 //! Every variable lives under a named `nn::Path` (`stem.conv.weight`, `res5.conv2.offset.weight`,
 //! `stage1.gfab.fc1.weight`, `stage3.head.angle.bias` (`stage3.head.cos.bias` with cos/sin
-//! maps), `up1.bn.running_mean`, ...); stage 1 is the coarsest (S/4). GR-ConvNet uses the official PyTorch names (`conv1.weight`, `bn1.running_var`,
-//! `res1.conv1.weight`, `pos_output.weight`, ...).
+//! maps), `up1.bn.running_mean`, ...); stage 1 is the coarsest (S/4). GR-ConvNet uses the
+//! official PyTorch names (`conv1.weight`, `bn1.running_var`, `res1.conv1.weight`,
+//! `pos_output.weight`, ...).
 //!
 //! # Inference
 //! [`InferenceModel`] folds every BN into its conv, stores weights and activations channels-last

@@ -36,10 +36,9 @@ pub fn label_runs(budget: Budget, seeds: u64, sizes: &[usize], work: &Path) -> V
     out
 }
 
-/// The input size of a run (from its fingerprint), for the main matrix's runs.
+/// The input size of a run (from its configuration, for the main matrix's runs).
 fn size_of(r: &RunResult) -> Option<usize> {
-    r.size_px
-        .or_else(|| serde_json::from_str::<grasp_train::TrainConfig>(&r.fingerprint).ok().map(|c| c.size))
+    r.size_px.or_else(|| r.config().map(|c| c.size))
 }
 
 /// The label modes at one size ranked by success at J > 0.25 (decoder of training), best first,
@@ -82,7 +81,7 @@ pub(crate) fn section(out: &mut String, main: &[RunResult], study: &[RunResult])
     for size in sizes {
         let at: Vec<RunResult> = main
             .iter()
-            .filter(|r| r.dataset == DatasetKind::Synthetic && r.size_px.is_none())
+            .filter(|r| r.dataset == DatasetKind::Synthetic)
             .chain(study)
             .filter(|r| size_of(r) == Some(size))
             .cloned()

@@ -159,6 +159,14 @@ pub struct RunResult {
     pub curve: Vec<CurvePoint>,
 }
 
+impl RunResult {
+    /// The configuration the run was trained with: its fingerprint read back (`None` if the
+    /// fingerprint no longer parses as a configuration).
+    pub fn config(&self) -> Option<TrainConfig> {
+        serde_json::from_str(&self.fingerprint).ok()
+    }
+}
+
 /// One epoch of a run's learning curve.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CurvePoint {

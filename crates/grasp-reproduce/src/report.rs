@@ -65,8 +65,7 @@ pub(crate) fn on_dataset(results: &[RunResult], d: DatasetKind) -> Vec<&RunResul
 pub(crate) fn test_images(results: &[RunResult], d: DatasetKind) -> Option<usize> {
     let rs = on_dataset(results, d);
     let r0 = rs.first()?;
-    let cfg: Option<grasp_train::TrainConfig> = serde_json::from_str(&r0.fingerprint).ok();
-    Some(match cfg.and_then(|c| c.data.fold) {
+    Some(match r0.config().and_then(|c| c.data.fold) {
         Some(_) => rs.iter().filter(|r| r.variant == r0.variant).map(|r| r.eval.summary.images).sum(),
         None => r0.eval.summary.images,
     })
@@ -220,7 +219,7 @@ fn curves_plot(dir: &Path, results: &[RunResult], d: DatasetKind) -> Result<Path
 fn setup_row(out: &mut String, results: &[RunResult], d: DatasetKind) {
     let rs = on_dataset(results, d);
     let (Some(r0), Some(images)) = (rs.first(), test_images(results, d)) else { return };
-    let cfg: Option<grasp_train::TrainConfig> = serde_json::from_str(&r0.fingerprint).ok();
+    let cfg = r0.config();
     let (size, window, prec, extra) = cfg.as_ref().map_or(("?".into(), "?".into(), "?".into(), 0), |c| {
         (
             c.size.to_string(),
