@@ -19,6 +19,11 @@ impl InputMode {
         }
     }
 
+    /// The mode that gives `channels` input channels (each count names one mode).
+    pub fn from_channels(channels: usize) -> Option<Self> {
+        [Self::Rgbd, Self::Depth, Self::Rgb].into_iter().find(|m| m.channels() == channels)
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Self::Rgbd => "rgbd",

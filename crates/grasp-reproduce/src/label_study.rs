@@ -21,8 +21,8 @@ pub fn label_runs(budget: Budget, seeds: u64, sizes: &[usize], work: &Path) -> V
             for seed in 0..seeds {
                 let mut config = base_config(budget, DatasetKind::Synthetic, work, work, work);
                 variant.apply(&mut config);
-                config.size = size;
-                config.seed = seed;
+                config.experiment.crop.size_px = size;
+                config.experiment.seed = seed;
                 out.push(RunSpec {
                     dataset: DatasetKind::Synthetic,
                     variant,
@@ -38,7 +38,7 @@ pub fn label_runs(budget: Budget, seeds: u64, sizes: &[usize], work: &Path) -> V
 
 /// The input size of a run (from its configuration, for the main matrix's runs).
 fn size_of(r: &RunResult) -> Option<usize> {
-    r.size_px.or_else(|| r.config().map(|c| c.size))
+    r.size_px.or_else(|| r.config().map(|c| c.experiment.crop.size_px))
 }
 
 /// The label modes at one size ranked by success at J > 0.25 (decoder of training), best first,
@@ -136,13 +136,13 @@ mod tests {
             Path::new("/w"),
         );
         for r in &runs {
-            assert_eq!(r.config.size, r.size_px.unwrap());
+            assert_eq!(r.config.experiment.crop.size_px, r.size_px.unwrap());
             assert_eq!(r.dataset, DatasetKind::Synthetic);
             // Only the size (and the variant's labels) differ from the main matrix's run.
             let mut same = r.config.clone();
-            same.size = base.size;
-            same.labels = base.labels;
-            same.seed = base.seed;
+            same.experiment.crop.size_px = base.experiment.crop.size_px;
+            same.experiment.labels = base.experiment.labels;
+            same.experiment.seed = base.experiment.seed;
             assert_eq!(crate::fingerprint(&same), crate::fingerprint(&base));
         }
     }

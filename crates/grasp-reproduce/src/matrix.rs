@@ -87,16 +87,16 @@ impl Variant {
     pub fn apply(self, c: &mut TrainConfig) {
         match self {
             Variant::Paper => {}
-            Variant::BinaryLabels => c.labels = LabelMode::Binary,
-            Variant::Gauss2dLabels => c.labels = LabelMode::Gauss2d,
-            Variant::NoDcn => c.net.deformable = false,
-            Variant::NoGlff => c.net.glff = false,
-            Variant::SingleScale => c.net.multi_scale = false,
+            Variant::BinaryLabels => c.experiment.labels = LabelMode::Binary,
+            Variant::Gauss2dLabels => c.experiment.labels = LabelMode::Gauss2d,
+            Variant::NoDcn => c.experiment.net.deformable = false,
+            Variant::NoGlff => c.experiment.net.glff = false,
+            Variant::SingleScale => c.experiment.net.multi_scale = false,
             Variant::GrConvNet => {
                 // Same width as the paper net of this budget, so the comparison is of designs.
-                let width = c.net.base_channels;
-                c.set_model_and_labels(ModelKind::GrConvNet);
-                c.net.base_channels = width;
+                let width = c.experiment.net.base_channels;
+                c.experiment.set_model_and_labels(ModelKind::GrConvNet);
+                c.experiment.net.base_channels = width;
             }
         }
     }
@@ -187,8 +187,8 @@ pub fn base_config(
     let mut c = match budget {
         Budget::Full => {
             let mut c = TrainConfig::paper(dataset);
-            c.stop_patience = Some(FULL_STOP_PATIENCE);
-            c.data.synth.count = 800 + SYNTH_TEST_SCENES;
+            c.experiment.schedule.stop_patience = Some(FULL_STOP_PATIENCE);
+            c.experiment.data.synth.count = 800 + SYNTH_TEST_SCENES;
             c
         }
         Budget::Quick => {
@@ -197,44 +197,44 @@ pub fn base_config(
             // resampled), the paper's width, at most 12 epochs. The angle as cos/sin maps (the
             // quick preset's): with the paper's K classes no variant learned how to turn at this
             // budget (32-44 % on synthetic scenes; docs/training.md, "The angle head").
-            c.size = QUICK_SIZE;
-            c.epochs = QUICK_EPOCHS;
-            c.stop_patience = Some(QUICK_STOP_PATIENCE);
-            c.lr_patience = 2;
-            c.precision = grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cpu).precision;
-            c.data.synth.count = QUICK_SYNTH_TRAIN + SYNTH_TEST_SCENES;
+            c.experiment.crop.size_px = QUICK_SIZE;
+            c.experiment.schedule.epochs = QUICK_EPOCHS;
+            c.experiment.schedule.stop_patience = Some(QUICK_STOP_PATIENCE);
+            c.experiment.schedule.lr_patience = 2;
+            c.runtime.precision = grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cpu).precision;
+            c.experiment.data.synth.count = QUICK_SYNTH_TRAIN + SYNTH_TEST_SCENES;
             c
         }
     };
-    c.data.split_seed = 0;
-    c.data.synth.seed = 0;
+    c.experiment.data.split_seed = 0;
+    c.experiment.data.synth.seed = 0;
     match dataset {
         DatasetKind::Synthetic => {
-            c.data.split = SplitKind::Image;
-            let n = c.data.synth.count;
-            c.data.train_fraction = (n - SYNTH_TEST_SCENES) as f64 / n as f64;
-            c.data.val_fraction = 0.2;
-            c.data.path = Some(work.join("data").join(c.data.synth.cache_key()));
+            c.experiment.data.split = SplitKind::Image;
+            let n = c.experiment.data.synth.count;
+            c.experiment.data.train_fraction = (n - SYNTH_TEST_SCENES) as f64 / n as f64;
+            c.experiment.data.val_fraction = 0.2;
+            c.experiment.data.path = Some(work.join("data").join(c.experiment.data.synth.cache_key()));
         }
         DatasetKind::Cornell => {
-            c.data.path = Some(cornell.to_path_buf());
-            c.data.split = SplitKind::Image;
-            c.data.train_fraction = 0.75;
-            c.data.extra_synthetic = if budget == Budget::Quick { QUICK_EXTRA_SYNTH } else { 800 };
+            c.experiment.data.path = Some(cornell.to_path_buf());
+            c.experiment.data.split = SplitKind::Image;
+            c.experiment.data.train_fraction = 0.75;
+            c.experiment.data.extra_synthetic = if budget == Budget::Quick { QUICK_EXTRA_SYNTH } else { 800 };
         }
         DatasetKind::Jacquard => {
-            c.data.path = Some(jacquard.to_path_buf());
+            c.experiment.data.path = Some(jacquard.to_path_buf());
             // Object-wise: the test objects are never seen in training.
-            c.data.split = SplitKind::Object;
-            c.data.train_fraction = 0.6;
-            c.data.extra_synthetic = if budget == Budget::Quick { QUICK_EXTRA_SYNTH } else { 800 };
+            c.experiment.data.split = SplitKind::Object;
+            c.experiment.data.train_fraction = 0.6;
+            c.experiment.data.extra_synthetic = if budget == Budget::Quick { QUICK_EXTRA_SYNTH } else { 800 };
             // Jacquard's 1024 px views show the object over about 600 px.
-            c.window_px = Some(if budget == Budget::Quick { 640.0 } else { 1024.0 });
+            c.experiment.crop.window_px = Some(if budget == Budget::Quick { 640.0 } else { 1024.0 });
         }
     }
     if budget == Budget::Quick && dataset != DatasetKind::Synthetic {
-        c.stop_patience = None;
-        c.epochs = QUICK_REAL_EPOCHS;
+        c.experiment.schedule.stop_patience = None;
+        c.experiment.schedule.epochs = QUICK_REAL_EPOCHS;
     }
     c
 }
@@ -250,9 +250,9 @@ pub fn runs(budget: Budget, seeds: u64, cornell: &Path, jacquard: &Path, work: &
             for seed in 0..seeds {
                 let mut config = base_config(budget, dataset, cornell, jacquard, work);
                 variant.apply(&mut config);
-                config.seed = seed;
+                config.experiment.seed = seed;
                 if dataset != DatasetKind::Synthetic && seeds >= 2 {
-                    config.data.fold = Some(Fold { index: seed as usize, count: seeds as usize });
+                    config.experiment.data.fold = Some(Fold { index: seed as usize, count: seeds as usize });
                 }
                 out.push(RunSpec { dataset, variant, seed, config, size_px: None });
             }
@@ -264,9 +264,9 @@ pub fn runs(budget: Budget, seeds: u64, cornell: &Path, jacquard: &Path, work: &
 /// The configuration without the fields that do not change what is learned.
 pub fn fingerprint(c: &TrainConfig) -> String {
     let mut c = c.clone();
-    c.out = Default::default();
-    c.threads = None;
-    c.workers = 0;
+    c.runtime.out = Default::default();
+    c.runtime.threads = None;
+    c.runtime.workers = 0;
     serde_json::to_string(&c).unwrap_or_default()
 }
 
@@ -292,10 +292,10 @@ mod tests {
         assert_eq!(runs.len(), 3 * 7 * 3);
         for r in &runs {
             let first = runs.iter().find(|s| s.dataset == r.dataset).unwrap();
-            assert_eq!(r.config.data.split_seed, first.config.data.split_seed);
-            assert_eq!(r.config.data.path, first.config.data.path);
-            assert_eq!(r.config.epochs, first.config.epochs);
-            assert_eq!(r.config.size, first.config.size);
+            assert_eq!(r.config.experiment.data.split_seed, first.config.experiment.data.split_seed);
+            assert_eq!(r.config.experiment.data.path, first.config.experiment.data.path);
+            assert_eq!(r.config.experiment.schedule.epochs, first.config.experiment.schedule.epochs);
+            assert_eq!(r.config.experiment.crop.size_px, first.config.experiment.crop.size_px);
         }
     }
 
@@ -305,9 +305,9 @@ mod tests {
         for budget in Budget::ALL {
             let c = base_config(budget, DatasetKind::Synthetic, p, p, p);
             let (train, test) = grasp_dataset::split::image_wise(
-                c.data.synth.count,
-                c.data.train_fraction,
-                c.data.split_seed,
+                c.experiment.data.synth.count,
+                c.experiment.data.train_fraction,
+                c.experiment.data.split_seed,
             );
             assert_eq!(test.len(), SYNTH_TEST_SCENES, "{budget:?}");
             assert!(train.len() >= QUICK_SYNTH_TRAIN, "{budget:?}: {} train", train.len());
@@ -318,7 +318,7 @@ mod tests {
     fn real_runs_are_the_folds_of_one_cross_validation() {
         let p = Path::new("/data");
         for r in runs(Budget::Quick, 3, p, p, p) {
-            let fold = r.config.data.fold;
+            let fold = r.config.experiment.data.fold;
             if r.dataset == DatasetKind::Synthetic {
                 assert_eq!(fold, None);
             } else {
@@ -326,16 +326,21 @@ mod tests {
             }
         }
         // One seed is no cross-validation: the fraction split stays.
-        assert!(runs(Budget::Quick, 1, p, p, p).iter().all(|r| r.config.data.fold.is_none()));
+        assert!(runs(Budget::Quick, 1, p, p, p).iter().all(|r| r.config.experiment.data.fold.is_none()));
     }
 
     #[test]
     fn quick_runs_learn_the_angle_as_cos_sin_and_synthetic_ones_end_by_convergence() {
         let p = Path::new("/data");
         for r in runs(Budget::Quick, 1, p, p, p) {
-            assert_eq!(r.config.net.angle_head(), grasp_net::AngleHead::CosSin, "{}", r.variant.name());
+            assert_eq!(
+                r.config.experiment.net.angle_head(),
+                grasp_net::AngleHead::CosSin,
+                "{}",
+                r.variant.name()
+            );
             let patience = (r.dataset == DatasetKind::Synthetic).then_some(QUICK_STOP_PATIENCE);
-            assert_eq!(r.config.stop_patience, patience, "{}", r.dataset);
+            assert_eq!(r.config.experiment.schedule.stop_patience, patience, "{}", r.dataset);
         }
     }
 }

@@ -65,7 +65,7 @@ pub(crate) fn on_dataset(results: &[RunResult], d: DatasetKind) -> Vec<&RunResul
 pub(crate) fn test_images(results: &[RunResult], d: DatasetKind) -> Option<usize> {
     let rs = on_dataset(results, d);
     let r0 = rs.first()?;
-    Some(match r0.config().and_then(|c| c.data.fold) {
+    Some(match r0.config().and_then(|c| c.experiment.data.fold) {
         Some(_) => rs.iter().filter(|r| r.variant == r0.variant).map(|r| r.eval.summary.images).sum(),
         None => r0.eval.summary.images,
     })
@@ -222,27 +222,34 @@ fn setup_row(out: &mut String, results: &[RunResult], d: DatasetKind) {
     let cfg = r0.config();
     let (size, window, prec, extra) = cfg.as_ref().map_or(("?".into(), "?".into(), "?".into(), 0), |c| {
         (
-            c.size.to_string(),
-            c.window_px.map_or(c.size.to_string(), |w| format!("{w:.0}")),
-            c.precision.name().to_string(),
-            c.data.extra_synthetic,
+            c.experiment.crop.size_px.to_string(),
+            c.experiment.crop.window_px.map_or(c.experiment.crop.size_px.to_string(), |w| format!("{w:.0}")),
+            c.runtime.precision.name().to_string(),
+            c.experiment.data.extra_synthetic,
         )
     });
     let wall = rs.iter().map(|r| r.train_wall_s).sum::<f64>() / rs.len() as f64;
-    let split = cfg.as_ref().map_or("?".to_string(), |c| match c.data.fold {
-        Some(f) => format!("{}-fold cross-validation ({}-wise; run s tests fold s)", f.count, c.data.split),
-        None => format!("{} split, {:.0}% train", c.data.split, 100.0 * c.data.train_fraction),
+    let split = cfg.as_ref().map_or("?".to_string(), |c| match c.experiment.data.fold {
+        Some(f) => format!(
+            "{}-fold cross-validation ({}-wise; run s tests fold s)",
+            f.count, c.experiment.data.split
+        ),
+        None => format!(
+            "{} split, {:.0}% train",
+            c.experiment.data.split,
+            100.0 * c.experiment.data.train_fraction
+        ),
     });
     let epochs = cfg.as_ref().map_or("?".to_string(), |c| {
         let mean = rs.iter().map(|r| r.epochs as f64).sum::<f64>() / rs.len() as f64;
         let early = rs.iter().filter(|r| r.stopped_early).count();
-        match c.stop_patience {
+        match c.experiment.schedule.stop_patience {
             Some(p) => format!(
                 "{mean:.1} of at most {} (patience {p}; {early} of {} runs converged before the cap)",
-                c.epochs,
+                c.experiment.schedule.epochs,
                 rs.len()
             ),
-            None => c.epochs.to_string(),
+            None => c.experiment.schedule.epochs.to_string(),
         }
     });
     let _ = writeln!(

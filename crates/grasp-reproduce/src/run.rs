@@ -74,7 +74,7 @@ impl Request {
         for spec in specs.iter().filter(|s| s.size_px.is_some()) {
             spec.config
                 .validate()
-                .map_err(|e| ReproduceError::train("checking", &self.config(spec).out, e))?;
+                .map_err(|e| ReproduceError::train("checking", &self.config(spec).runtime.out, e))?;
         }
         Ok(specs)
     }
@@ -82,13 +82,14 @@ impl Request {
     /// A run's configuration as trained: the matrix's, on this request's machine and folder.
     pub fn config(&self, spec: &RunSpec) -> TrainConfig {
         let mut cfg = spec.config.clone();
-        cfg.device = self.device;
-        cfg.threads = self.threads;
+        cfg.runtime.device = self.device;
+        cfg.runtime.threads = self.threads;
         let dataset = match spec.size_px {
             Some(px) => format!("{}-{px}px", spec.dataset.name()),
             None => spec.dataset.name().to_string(),
         };
-        cfg.out = self.work.join(dataset).join(spec.variant.name()).join(format!("seed{}", spec.seed));
+        cfg.runtime.out =
+            self.work.join(dataset).join(spec.variant.name()).join(format!("seed{}", spec.seed));
         cfg
     }
 }
@@ -137,7 +138,7 @@ fn run_one(
     cfg: &TrainConfig,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<RunResult, ReproduceError> {
-    let result_path = cfg.out.join("result.json");
+    let result_path = cfg.runtime.out.join("result.json");
     let fingerprint = matrix::fingerprint(cfg);
     if let Some(mut done) = read_result(&result_path) {
         if done.fingerprint == fingerprint {
@@ -149,12 +150,15 @@ fn run_one(
             return Ok(done);
         }
     }
-    if cfg.out.exists() {
+    if cfg.runtime.out.exists() {
         // A stale or interrupted run of another configuration: start it afresh.
-        std::fs::remove_dir_all(&cfg.out).map_err(|e| ReproduceError::io("clear", &cfg.out, e))?;
+        std::fs::remove_dir_all(&cfg.runtime.out)
+            .map_err(|e| ReproduceError::io("clear", &cfg.runtime.out, e))?;
     }
-    let outcome = grasp_train::train(cfg).map_err(|e| ReproduceError::train("training", &cfg.out, e))?;
-    let eval = outcome.test.clone().ok_or_else(|| ReproduceError::NoTestEvaluation(cfg.out.clone()))?;
+    let outcome =
+        grasp_train::train(cfg).map_err(|e| ReproduceError::train("training", &cfg.runtime.out, e))?;
+    let eval =
+        outcome.test.clone().ok_or_else(|| ReproduceError::NoTestEvaluation(cfg.runtime.out.clone()))?;
     let result = RunResult {
         dataset: spec.dataset,
         variant: spec.variant,
@@ -174,16 +178,16 @@ fn run_one(
 
 /// The run's best checkpoint on its test images, every image's best peak kept.
 fn best_guess(cfg: &TrainConfig, eval: &EvalReport) -> Result<EvalReport, ReproduceError> {
-    let checkpoint = grasp_train::RunLayout::new(&cfg.out).best();
+    let checkpoint = grasp_train::RunLayout::new(&cfg.runtime.out).best();
     let failed = |e| ReproduceError::train("evaluating (best guess)", &checkpoint, e);
     let req = EvalRequest {
         checkpoint: checkpoint.clone(),
-        dataset: cfg.data.dataset,
-        path: cfg.data.path.clone(),
-        split: Some(cfg.data.split),
-        top_n: cfg.top_n.max(1),
+        dataset: cfg.experiment.data.dataset,
+        path: cfg.experiment.data.path.clone(),
+        split: Some(cfg.experiment.data.split),
+        top_n: cfg.experiment.top_n.max(1),
         precision: Precision::Fp32,
-        device: cfg.device.device().map_err(|e| failed(e.into()))?,
+        device: cfg.runtime.device.device().map_err(|e| failed(e.into()))?,
         options: EvalOptions {
             peak_threshold: Some(grasp_train::BEST_GUESS_THRESHOLD),
             ..EvalOptions::default()
@@ -203,7 +207,7 @@ fn best_guess(cfg: &TrainConfig, eval: &EvalReport) -> Result<EvalReport, Reprod
 
 /// The run's epochs from its log.
 fn learning_curve(cfg: &TrainConfig) -> Result<Vec<CurvePoint>, ReproduceError> {
-    let log = grasp_train::RunLayout::new(&cfg.out).log();
+    let log = grasp_train::RunLayout::new(&cfg.runtime.out).log();
     let records =
         grasp_train::log::read(&log).map_err(|e| ReproduceError::train("reading the log", &log, e))?;
     Ok(records

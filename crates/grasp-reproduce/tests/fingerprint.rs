@@ -16,8 +16,8 @@ use std::path::Path;
 /// is the CLI's default.
 fn line(budget: Budget, spec: &RunSpec) -> String {
     let mut cfg = spec.config.clone();
-    cfg.precision = grasp_net::Precision::Fp32;
-    cfg.device = grasp_train::DeviceKind::Cpu;
+    cfg.runtime.precision = grasp_net::Precision::Fp32;
+    cfg.runtime.device = grasp_train::DeviceKind::Cpu;
     let (d, v, s) = (spec.dataset.name(), spec.variant.name(), spec.seed);
     format!("{budget:?}\t{d}\t{v}\t{s}\t{}\n", fingerprint(&cfg))
 }
@@ -61,10 +61,10 @@ fn the_whole_matrix_has_the_pinned_fingerprints() {
 fn the_fingerprint_ignores_where_and_how_fast_a_run_trains() {
     let spec = &runs(Budget::Quick, 1, Path::new("/c"), Path::new("/j"), Path::new("/w"))[0];
     let mut moved = spec.config.clone();
-    moved.out = "/elsewhere".into();
-    moved.threads = Some(7);
-    moved.workers = 3;
+    moved.runtime.out = "/elsewhere".into();
+    moved.runtime.threads = Some(7);
+    moved.runtime.workers = 3;
     assert_eq!(fingerprint(&moved), fingerprint(&spec.config));
-    moved.seed += 1;
+    moved.experiment.seed += 1;
     assert_ne!(fingerprint(&moved), fingerprint(&spec.config));
 }

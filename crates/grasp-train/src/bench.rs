@@ -2,7 +2,7 @@
 //! size and batch, network only and with the data pipeline (crop, augmentation, labels, batching
 //! in the loader's threads), fp32 and bf16 mixed precision, and the data pipeline alone.
 use crate::config::{DatasetKind, SynthSpec, TrainConfig};
-use crate::data::{ensure_synthetic, input_tensor, loader, target_tensors, Item, ItemMaker};
+use crate::data::{ensure_synthetic, input_tensor, loader, target_tensors, Item, ItemMaker, ItemUse};
 use crate::engine::Engine;
 use crate::error::{Result, TrainError};
 use grasp_dataset::{CachedDataset, DatasetFormat};
@@ -130,11 +130,11 @@ pub(crate) fn bench_dataset(cfg: &BenchTrainConfig) -> Result<(PathBuf, Arc<Cach
 /// batch.
 pub(crate) fn model_config(cfg: &BenchTrainConfig, model: ModelKind) -> TrainConfig {
     let mut tc = TrainConfig::paper(DatasetKind::Cornell);
-    tc.set_model_and_labels(model);
-    tc.size = cfg.size;
-    tc.batch = cfg.batch;
-    tc.workers = cfg.workers;
-    tc.augment = grasp_dataset::AugmentConfig::strong();
+    tc.experiment.set_model_and_labels(model);
+    tc.experiment.crop.size_px = cfg.size;
+    tc.experiment.schedule.batch = cfg.batch;
+    tc.runtime.workers = cfg.workers;
+    tc.experiment.augment = grasp_dataset::AugmentConfig::strong();
     tc
 }
 
@@ -169,8 +169,8 @@ pub fn bench_train(cfg: &BenchTrainConfig) -> Result<BenchTrainReport> {
     let mut speedup = std::collections::BTreeMap::new();
     for &model in &cfg.models {
         let tc = model_config(cfg, model);
-        let maker = ItemMaker { cfg: tc.clone(), augment: true, for_eval: false, with_targets: true };
-        let ld = loader(&dataset, (0..n).collect(), maker, cfg.batch, cfg.seed);
+        let maker = ItemMaker::new(&tc.experiment, ItemUse::Train)?;
+        let ld = loader(&dataset, (0..n).collect(), maker, cfg.batch, tc.runtime.workers, cfg.seed);
         // The data pipeline alone: as many batches as the timed steps use.
         let want = cfg.warmup + cfg.iters;
         let t = Instant::now();
@@ -190,8 +190,15 @@ pub fn bench_train(cfg: &BenchTrainConfig) -> Result<BenchTrainReport> {
         pipeline.insert(model.to_string(), samples as f64 / t.elapsed().as_secs_f64());
         let mut with_data = std::collections::BTreeMap::new();
         for &precision in &cfg.precisions {
-            let mut engine =
-                Engine::new(&tc.net, cfg.seed, tch::Device::Cpu, precision, tc.adam, 1e-4, tc.loss)?;
+            let mut engine = Engine::new(
+                &tc.experiment.net,
+                cfg.seed,
+                tch::Device::Cpu,
+                precision,
+                tc.experiment.adam,
+                1e-4,
+                tc.experiment.loss,
+            )?;
             // Network only, on one fixed batch.
             let (x, y) = first_batch(&ld, &dir, cfg.batch)?;
             let mut times = Vec::new();

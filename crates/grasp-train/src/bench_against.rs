@@ -5,7 +5,7 @@ use crate::against_pytorch::{
     cpu_name, interleave, Pass, PassKind, PytorchSide, Ratio, Spread, PYTORCH_LAYOUTS,
 };
 use crate::bench::{bench_dataset, first_batch, model_config, BenchTrainConfig};
-use crate::data::{loader, ItemMaker};
+use crate::data::{loader, ItemMaker, ItemUse};
 use crate::engine::Engine;
 use crate::error::Result;
 use grasp_net::{InferenceModel, InferenceOptions, ModelKind, NetConfig, Precision};
@@ -143,12 +143,22 @@ pub fn train_against_pytorch(cfg: &AgainstConfig) -> Result<AgainstReport> {
     let mut engines = Vec::new();
     for model in MODELS {
         let tc = model_config(&bench, model);
-        let maker = ItemMaker { cfg: tc.clone(), augment: true, for_eval: false, with_targets: true };
-        let ld = loader(&dataset, (0..n).collect(), maker, cfg.batch, 0);
+        let maker = ItemMaker::new(&tc.experiment, ItemUse::Train)?;
+        let ld = loader(&dataset, (0..n).collect(), maker, cfg.batch, tc.runtime.workers, 0);
         let (x, y) = first_batch(&ld, &dir, cfg.batch)?;
-        let engine = Engine::new(&tc.net, 0, Device::Cpu, cfg.train_precision, tc.adam, 1e-4, tc.loss)?;
+        let engine = Engine::new(
+            &tc.experiment.net,
+            0,
+            Device::Cpu,
+            cfg.train_precision,
+            tc.experiment.adam,
+            1e-4,
+            tc.experiment.loss,
+        )?;
         report.parameters.insert(ours_name(model).into(), grasp_net::param_count(&engine.vs));
-        report.mult_adds.insert(ours_name(model).into(), grasp_net::try_mult_adds(&tc.net, cfg.size as i64)?);
+        report
+            .mult_adds
+            .insert(ours_name(model).into(), grasp_net::try_mult_adds(&tc.experiment.net, cfg.size as i64)?);
         engines.push((model, std::cell::RefCell::new(engine), x, y));
     }
     let torch = std::cell::RefCell::new(start_pytorch(&mut report, cfg, 4)?);

@@ -1,10 +1,16 @@
 //! Everything a training run depends on, serialisable: the run's `config.json` and every
 //! checkpoint's sidecar hold one [`TrainConfig`], so a checkpoint can be rebuilt and a run resumed.
+//! In memory it is two parts: the [`Experiment`] (what is learned) and the [`Runtime`] (where and
+//! how it runs, free to change on `--resume`); on disk one flat object (`config/file.rs`).
+mod file;
+mod presets;
+mod validate;
+
 use crate::error::{Result, TrainError};
-use grasp_dataset::{AugmentConfig, CropConfig, CropMode, InputMode};
+use grasp_dataset::{AugmentConfig, CropConfig, InputMode};
 use grasp_infer::DeviceKind;
 use grasp_labels::{DecodeConfig, EncodeConfig, LabelMode};
-use grasp_net::{AngleHead, LossConfig, ModelKind, NetConfig, Precision};
+use grasp_net::{LossConfig, ModelKind, NetConfig, Precision};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::str::FromStr;
@@ -151,48 +157,68 @@ pub struct Fold {
 }
 
 /// The full configuration of a training run. Defaults: the paper's (section V-B).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct TrainConfig {
+    /// What is learned: two runs with the same experiment (and precision) train the same net.
+    pub experiment: Experiment,
+    /// Where and how the run executes; `--resume` may change it.
+    pub runtime: Runtime,
+}
+
+/// What a run learns from and how: data, network, labels, crop, augmentation, schedule, seed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Experiment {
     pub preset: Preset,
-    pub out: PathBuf,
     pub data: DataConfig,
+    /// The network; its `input_channels` are the one record of the input ([`Experiment::input`]).
     pub net: NetConfig,
     pub labels: LabelMode,
-    pub input: InputMode,
-    /// Network input side S in pixels.
-    pub size: usize,
-    /// Side of the crop window in original pixels, resampled to `size` (`None`: `size`, 1:1).
-    pub window_px: Option<f64>,
-    /// Where the test-time crop sits (never on the labels unless `LabelCentred` is asked for).
-    pub test_crop: CropMode,
+    /// The crop of training (then augmented) and of testing: the same window, so that objects
+    /// look the same size to the network in both. Its `mode` is where the test-time crop sits
+    /// (never on the labels unless `LabelCentred` is asked for).
+    pub crop: CropConfig,
     pub augment: AugmentConfig,
     /// sigma_a of the angle labels, in bins.
     pub sigma_a: f64,
+    pub schedule: Schedule,
+    /// Start from the weights of this checkpoint (its sidecar or weights file) instead of a random
+    /// initialisation, e.g. to fine-tune a net pre-trained on synthetic scenes on real images.
+    pub init_from: Option<PathBuf>,
+    pub adam: AdamConfig,
+    pub loss: LossConfig,
+    pub seed: u64,
+    /// Predictions per image that may match in the validation and test evaluations.
+    pub top_n: usize,
+}
+
+/// How long and how fast a run learns, and which epoch it keeps.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Schedule {
     /// The most epochs to train (the cap when `stop_patience` is set).
     pub epochs: usize,
     /// Stop once `best` (by `select_by`) has not improved for this many epochs: a run's budget
     /// by convergence, `epochs` its cap. `None`: always train `epochs`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stop_patience: Option<usize>,
+    /// Stop each epoch after this many batches (smoke tests and benchmarks).
+    pub max_batches_per_epoch: Option<usize>,
     pub batch: usize,
     pub lr: f64,
     /// ReduceLROnPlateau on the validation loss: factor and patience (epochs).
     pub lr_factor: f64,
     pub lr_patience: usize,
     pub min_lr: f64,
-    #[serde(default = "plateau")]
     pub lr_schedule: LrSchedule,
     /// Fraction of all steps spent warming the learning rate up linearly (`cosine` only).
-    #[serde(default)]
     pub warmup_frac: f64,
-    #[serde(default = "by_loss")]
     pub select_by: Selection,
-    /// Start from the weights of this checkpoint (its sidecar or weights file) instead of a random
-    /// initialisation, e.g. to fine-tune a net pre-trained on synthetic scenes on real images.
-    #[serde(default)]
-    pub init_from: Option<PathBuf>,
-    pub adam: AdamConfig,
-    pub loss: LossConfig,
+}
+
+/// Where and how a run executes: none of it changes what is learned, except the precision's
+/// rounding (which is why the reproduction's fingerprints keep the precision and the device).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Runtime {
+    /// The run folder.
+    pub out: PathBuf,
     /// `bf16`: bf16 forward and backward with fp32 master weights and fp32 Adam.
     pub precision: Precision,
     pub device: DeviceKind,
@@ -200,13 +226,20 @@ pub struct TrainConfig {
     pub threads: Option<usize>,
     /// Data loader worker threads (0 = one per core).
     pub workers: usize,
-    pub seed: u64,
-    /// Predictions per image that may match in the validation and test evaluations.
-    pub top_n: usize,
-    /// Stop each epoch after this many batches (smoke tests and benchmarks).
-    pub max_batches_per_epoch: Option<usize>,
     /// Evaluate the test split with the best checkpoint and write report.md and plots at the end.
     pub final_eval: bool,
+}
+
+impl Serialize for TrainConfig {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        file::ConfigFile::try_from(self.clone()).map_err(serde::ser::Error::custom)?.serialize(s)
+    }
+}
+
+impl<'de> Deserialize<'de> for TrainConfig {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        TrainConfig::try_from(file::ConfigFile::deserialize(d)?).map_err(serde::de::Error::custom)
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -225,109 +258,34 @@ impl Default for AdamConfig {
 }
 
 impl TrainConfig {
-    /// The paper's schedule on `dataset`: S = 224, Adam 1e-3, batch 8, 60 epochs, lr x 0.1 after
-    /// 10 epochs without a better validation loss, fp32.
-    pub fn paper(dataset: DatasetKind) -> Self {
-        Self {
-            preset: Preset::Paper,
-            out: PathBuf::from("runs/paper"),
-            data: DataConfig {
-                dataset,
-                path: None,
-                synth: SynthSpec { count: 400, seed: 0, image_width_px: 640, objects: default_objects() },
-                extra_synthetic: 0,
-                split: SplitKind::Image,
-                train_fraction: 0.8,
-                val_fraction: 0.1,
-                max_images: None,
-                split_seed: 0,
-                fold: None,
-            },
-            net: NetConfig::paper(4),
-            labels: LabelMode::Ggt,
-            input: InputMode::Rgbd,
-            size: 224,
-            window_px: None,
-            test_crop: CropMode::ImageCentre,
-            augment: AugmentConfig::paper(),
-            sigma_a: 1.0,
-            epochs: 60,
-            stop_patience: None,
-            batch: 8,
-            lr: 1e-3,
-            lr_factor: 0.1,
-            lr_patience: 10,
-            min_lr: 0.0,
-            lr_schedule: LrSchedule::Plateau,
-            warmup_frac: 0.0,
-            select_by: Selection::Loss,
-            init_from: None,
-            adam: AdamConfig::default(),
-            loss: LossConfig::default(),
-            precision: Precision::Fp32,
-            device: DeviceKind::Cpu,
-            threads: None,
-            workers: 0,
-            seed: 0,
-            top_n: 1,
-            max_batches_per_epoch: None,
-            final_eval: true,
-        }
-        .with_default_window()
-    }
-
-    /// The anchors' window per data set (`CropConfig::for_format`): Cornell and the synthetic
-    /// scenes 1:1, Jacquard the whole 1024 px image.
-    fn with_default_window(mut self) -> Self {
-        if self.data.dataset == DatasetKind::Jacquard {
-            self.window_px = Some(1024.0);
-        }
-        self
-    }
-
-    /// The quick recipe, measured on a 2-core CPU (docs/training.md has the table of what each
-    /// choice bought): the 224 px window (Jacquard: the whole image) resampled to 112 px, 480
-    /// synthetic scenes of one object each (as Cornell and Jacquard show), 12 epochs, a cosine
-    /// learning rate after a 5 % warm-up, mild augmentation (any angle, little zoom), grasp-region
-    /// pixels weighted 10x in the loss, `best` chosen by validation success, the angle as cos/sin
-    /// maps ([`AngleHead::CosSin`]). fp32 here; `grasp
-    /// train` turns `--precision auto` into bf16 where the hardware computes it natively.
-    pub fn quick(dataset: DatasetKind) -> Self {
-        let mut c = Self::paper(dataset);
-        c.preset = Preset::Quick;
-        c.out = PathBuf::from("runs/quick");
-        c.size = 112;
-        c.window_px = Some(if dataset == DatasetKind::Jacquard { 1024.0 } else { 224.0 });
-        c.data.synth.count = 480;
-        c.data.synth.objects = (1, 1);
-        c.epochs = 12;
-        c.lr_patience = 3;
-        c.lr_schedule = LrSchedule::Cosine;
-        c.warmup_frac = 0.05;
-        c.select_by = Selection::Success;
-        c.loss.positive_weight = 10.0;
-        c.augment = AugmentConfig::mild();
-        // The angle as cos/sin maps, not the paper's K classes: at this budget the class head
-        // learns where to grasp but hardly how to turn (36-43 % against 71-82 % with cos/sin, same
-        // net otherwise; docs/training.md, "The angle head").
-        c.net.angle_head_override = Some(AngleHead::CosSin);
-        c.precision = Precision::Fp32;
-        c
-    }
-
     pub fn preset(preset: Preset, dataset: DatasetKind) -> Self {
         match preset {
             Preset::Paper => Self::paper(dataset),
             Preset::Quick => Self::quick(dataset),
         }
     }
+}
+
+impl Experiment {
+    /// The input the network takes, read from its input channels (each count names one mode).
+    pub fn input(&self) -> Result<InputMode> {
+        let channels = self.net.input_channels;
+        usize::try_from(channels).ok().and_then(InputMode::from_channels).ok_or_else(|| {
+            TrainError::Config(format!(
+                "a network of {channels} input channels takes no input: depth has 1, rgb 3, rgbd 4"
+            ))
+        })
+    }
+
+    pub fn set_input(&mut self, input: InputMode) {
+        self.net.input_channels = input.channels() as i64;
+    }
 
     /// Sets the network family, keeping the input channels and, for the paper net, its switches
     /// (ablations, tail, angle head).
     pub fn set_model(&mut self, model: ModelKind) {
-        let channels = self.input.channels() as i64;
         let old = self.net.clone();
-        self.net = NetConfig::for_model(model, channels);
+        self.net = NetConfig::for_model(model, old.input_channels);
         if model == ModelKind::Paper {
             self.net.deformable = old.deformable;
             self.net.glff = old.glff;
@@ -347,19 +305,8 @@ impl TrainConfig {
         }
     }
 
-    pub fn set_input(&mut self, input: InputMode) {
-        self.input = input;
-        self.net.input_channels = input.channels() as i64;
-    }
-
-    /// The crop of training (then augmented) and of testing: the same window, so that objects
-    /// look the same size to the network in both.
-    pub fn crop_config(&self) -> CropConfig {
-        CropConfig { size_px: self.size, mode: self.test_crop, window_px: self.window_px }
-    }
-
     pub fn encode_config(&self) -> EncodeConfig {
-        let mut e = EncodeConfig::new(self.size, self.labels);
+        let mut e = EncodeConfig::new(self.crop.size_px, self.labels);
         e.angle_bins = self.net.angle_bins as usize;
         e.sigma_a = self.sigma_a;
         e.scales = self.net.num_scales().max(1);
@@ -375,58 +322,7 @@ impl TrainConfig {
         d.top_n = self.top_n.max(1);
         // Peaks closer than about a tenth of the input (size / 11) are the same grasp region at
         // this scale.
-        d.min_distance_px = (self.size / 11).max(2);
+        d.min_distance_px = (self.crop.size_px / 11).max(2);
         d
-    }
-
-    pub fn validate(&self) -> Result<()> {
-        let bad = |m: String| Err(TrainError::Config(m));
-        self.net.validate()?;
-        self.net.check_input_size(self.size as i64)?;
-        self.crop_config().validate()?;
-        if self.net.input_channels != self.input.channels() as i64 {
-            return bad(format!(
-                "the network takes {} input channels but --input {} gives {}",
-                self.net.input_channels,
-                self.input,
-                self.input.channels()
-            ));
-        }
-        if self.epochs == 0 || self.batch == 0 {
-            return bad(format!(
-                "epochs and batch must be at least 1 (got {} and {})",
-                self.epochs, self.batch
-            ));
-        }
-        if self.stop_patience == Some(0) {
-            return bad("stop_patience must be at least 1 epoch".into());
-        }
-        if !(self.lr.is_finite() && self.lr > 0.0) {
-            return bad(format!("the learning rate must be a positive number, got {}", self.lr));
-        }
-        if !(0.0 < self.lr_factor && self.lr_factor < 1.0) {
-            return bad(format!("lr_factor must be in (0, 1), got {}", self.lr_factor));
-        }
-        let f = self.data.train_fraction;
-        if !(f > 0.0 && f <= 1.0) {
-            return bad(format!("train_fraction must be in (0, 1], got {f}"));
-        }
-        if !(0.0..1.0).contains(&self.data.val_fraction) {
-            return bad(format!("val_fraction must be in [0, 1), got {}", self.data.val_fraction));
-        }
-        if self.data.dataset != DatasetKind::Synthetic && self.data.path.is_none() {
-            return bad(format!("--dataset {} needs --path DIR", self.data.dataset));
-        }
-        if let Some(f) = self.data.fold {
-            if f.count < 2 || f.index >= f.count {
-                return bad(format!("fold {} of {} is not valid (need 2 or more folds)", f.index, f.count));
-            }
-        }
-        if let Some(w) = self.window_px {
-            if !(w.is_finite() && w >= 8.0) {
-                return bad(format!("the crop window must be at least 8 px, got {w}"));
-            }
-        }
-        Ok(())
     }
 }

@@ -85,18 +85,18 @@ pub fn cross_validate(cfg: &TrainConfig, folds: usize, obs: &mut dyn TrainObserv
     let mut per_fold = Vec::new();
     for k in 0..folds {
         let mut c = cfg.clone();
-        c.data.fold = Some(Fold { index: k, count: folds });
-        c.out = cfg.out.join(format!("fold-{k}"));
-        c.final_eval = true;
-        let done = c.out.join("outcome.json");
+        c.experiment.data.fold = Some(Fold { index: k, count: folds });
+        c.runtime.out = cfg.runtime.out.join(format!("fold-{k}"));
+        c.runtime.final_eval = true;
+        let done = c.runtime.out.join("outcome.json");
         let outcome = match std::fs::read_to_string(&done).ok().and_then(|t| serde_json::from_str(&t).ok()) {
             Some(o) => {
                 obs.on_message(&format!("fold {}/{folds}: reusing {}", k + 1, done.display()));
                 o
             }
             None => {
-                obs.on_message(&format!("fold {}/{folds}: training into {}", k + 1, c.out.display()));
-                let resume = c.out.join("checkpoints").join("last.json").is_file();
+                obs.on_message(&format!("fold {}/{folds}: training into {}", k + 1, c.runtime.out.display()));
+                let resume = c.runtime.out.join("checkpoints").join("last.json").is_file();
                 train_with(&c, &TrainOptions { resume }, obs)?
             }
         };
@@ -117,7 +117,7 @@ pub fn cross_validate(cfg: &TrainConfig, folds: usize, obs: &mut dyn TrainObserv
         per_fold.iter().map(|f| f.success_rate * f.test_images as f64).sum::<f64>() / images.max(1) as f64;
     let out = CvOutcome {
         folds,
-        split: cfg.data.split.to_string(),
+        split: cfg.experiment.data.split.to_string(),
         images,
         success_rate: pooled_rate,
         jaccard_sweep: pooled(&per_fold, |f| &f.jaccard_sweep),
@@ -128,8 +128,8 @@ pub fn cross_validate(cfg: &TrainConfig, folds: usize, obs: &mut dyn TrainObserv
         per_fold,
         wall_s: wall.elapsed().as_secs_f64(),
     };
-    std::fs::create_dir_all(&cfg.out).map_err(|e| TrainError::io(&cfg.out, e))?;
-    crate::fsutil::write_json(&cfg.out.join("cv.json"), &out)?;
+    std::fs::create_dir_all(&cfg.runtime.out).map_err(|e| TrainError::io(&cfg.runtime.out, e))?;
+    crate::fsutil::write_json(&cfg.runtime.out.join("cv.json"), &out)?;
     Ok(out)
 }
 

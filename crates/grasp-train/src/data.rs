@@ -1,12 +1,12 @@
 //! From a [`DataConfig`] to loaders of network inputs and label tensors: opening (or generating)
 //! the data set, the train / validation / test split, the per-sample work done in the loader's
 //! worker threads (crop, augmentation, input tensor, label maps) and batching into tensors.
-use crate::config::{DataConfig, DatasetKind, SplitKind, SynthSpec, TrainConfig};
+use crate::config::{DataConfig, DatasetKind, Experiment, SplitKind, SynthSpec, TrainConfig};
 use crate::error::{Result, TrainError};
 use grasp_core::GraspRect;
 use grasp_dataset::{
     augmented_crop_with_mask, test_crop_with_mask, write_input, CachedDataset, CachedSample, CropTransform,
-    Dataset, DatasetError, DatasetFormat, Loader, LoaderConfig, Sample,
+    Dataset, DatasetError, DatasetFormat, InputMode, Loader, LoaderConfig, Sample,
 };
 use grasp_labels::{encode, encode_regression, GraspMaps, RegressionMaps};
 use grasp_net::{AngleHead, ScaleTargets};
@@ -219,18 +219,18 @@ impl std::fmt::Debug for RunData {
 }
 
 pub fn prepare(cfg: &TrainConfig, run_root: &Path) -> Result<RunData> {
-    let primary = open_primary(&cfg.data, &run_root.join("data"))?;
+    let primary = open_primary(&cfg.experiment.data, &run_root.join("data"))?;
     let primary_len = primary.len();
     if primary_len == 0 {
         return Err(TrainError::Config("the data set has no images".into()));
     }
-    let mut split = make_split(primary.as_ref(), &cfg.data);
-    let combined: Box<dyn Dataset> = if cfg.data.extra_synthetic > 0 {
+    let mut split = make_split(primary.as_ref(), &cfg.experiment.data);
+    let combined: Box<dyn Dataset> = if cfg.experiment.data.extra_synthetic > 0 {
         let spec = SynthSpec {
-            count: cfg.data.extra_synthetic,
-            seed: cfg.data.synth.seed.wrapping_add(1_000_003),
-            image_width_px: cfg.data.synth.image_width_px,
-            objects: cfg.data.synth.objects,
+            count: cfg.experiment.data.extra_synthetic,
+            seed: cfg.experiment.data.synth.seed.wrapping_add(1_000_003),
+            image_width_px: cfg.experiment.data.synth.image_width_px,
+            objects: cfg.experiment.data.synth.objects,
         };
         let dir = run_root.join("data-extra").join(spec.cache_key());
         ensure_synthetic(&dir, &spec)?;
@@ -271,27 +271,47 @@ pub struct Item {
 /// Per-sample work, shared by training, validation and benchmarks.
 #[derive(Clone, Debug)]
 pub struct ItemMaker {
-    pub cfg: TrainConfig,
+    experiment: Experiment,
+    input: InputMode,
     /// Random augmentation (training) or the test crop (evaluation).
-    pub augment: bool,
+    augment: bool,
     /// Carry ground truth and mask for evaluation.
-    pub for_eval: bool,
+    for_eval: bool,
     /// Render the label maps (for a loss).
-    pub with_targets: bool,
+    with_targets: bool,
+}
+
+/// What an [`ItemMaker`] makes: training items (augmented, with label maps), validation items
+/// (test crop, label maps and ground truth), or evaluation items (test crop and ground truth).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ItemUse {
+    Train,
+    Validate,
+    Evaluate,
 }
 
 impl ItemMaker {
+    pub fn new(experiment: &Experiment, usage: ItemUse) -> Result<Self> {
+        Ok(Self {
+            experiment: experiment.clone(),
+            input: experiment.input()?,
+            augment: usage == ItemUse::Train,
+            for_eval: usage != ItemUse::Train,
+            with_targets: usage != ItemUse::Evaluate,
+        })
+    }
+
     pub fn make(&self, c: &CachedSample, rng: &mut ChaCha8Rng) -> Item {
-        let crop = self.cfg.crop_config();
+        let crop = self.experiment.crop;
         let cropped = if self.augment {
-            augmented_crop_with_mask(&c.sample, &c.mask, &crop, &self.cfg.augment, rng)
+            augmented_crop_with_mask(&c.sample, &c.mask, &crop, &self.experiment.augment, rng)
         } else {
             test_crop_with_mask(&c.sample, &c.mask, &crop)
         };
-        let mut input = Array3::<f32>::zeros((self.cfg.input.channels(), crop.size_px, crop.size_px));
-        write_input(&cropped, self.cfg.input, input.view_mut());
-        let enc = self.cfg.encode_config();
-        let targets = match (self.with_targets, self.cfg.net.angle_head()) {
+        let mut input = Array3::<f32>::zeros((self.input.channels(), crop.size_px, crop.size_px));
+        write_input(&cropped, self.input, input.view_mut());
+        let enc = self.experiment.encode_config();
+        let targets = match (self.with_targets, self.experiment.net.angle_head()) {
             (false, _) => Targets::None,
             (true, AngleHead::Classes) => Targets::Classes(encode(&cropped.positives, &enc)),
             (true, AngleHead::CosSin) => Targets::Regression(encode_regression(&cropped.positives, &enc)),
@@ -310,13 +330,13 @@ pub fn loader(
     indices: Vec<usize>,
     maker: ItemMaker,
     batch: usize,
+    workers: usize,
     seed: u64,
 ) -> Loader<Item> {
     let augment = maker.augment;
-    let cfg = &maker.cfg;
     let lc = LoaderConfig {
         batch_size: batch,
-        workers: cfg.workers,
+        workers,
         prefetch_batches: 4,
         shuffle: augment,
         drop_last: false,

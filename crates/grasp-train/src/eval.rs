@@ -3,7 +3,7 @@
 use crate::checkpoint::{code_version, Checkpoint};
 use crate::config::{DataConfig, DatasetKind, SplitKind, SynthSpec};
 use crate::data::Item;
-use crate::data::{held_apart, loader, ItemMaker};
+use crate::data::{held_apart, loader, ItemMaker, ItemUse};
 use crate::error::{Result, TrainError};
 use grasp_core::Grasp;
 use grasp_dataset::CropTransform;
@@ -79,13 +79,11 @@ pub fn evaluate(
     indices: Vec<usize>,
     opts: &EvalOptions,
 ) -> Result<EvalOutcome> {
-    let mut cfg = maker_cfg.clone();
-    cfg.workers = opts.workers;
-    cfg.size = predictor.crop.size_px;
-    cfg.window_px = predictor.crop.window_px;
-    cfg.test_crop = predictor.crop.mode;
-    let maker = ItemMaker { cfg, augment: false, for_eval: true, with_targets: false };
-    let ld = loader(dataset, indices, maker, opts.batch.max(1), 0);
+    // The predictor's crop: the test crop it was built for, which may differ from training's.
+    let mut experiment = maker_cfg.experiment.clone();
+    experiment.crop = predictor.crop;
+    let maker = ItemMaker::new(&experiment, ItemUse::Evaluate)?;
+    let ld = loader(dataset, indices, maker, opts.batch.max(1), opts.workers, 0);
     let mut evaluator = Evaluator::try_new(opts.sweep.clone())?;
     let mut busy_s = 0.0;
     let mut images = 0usize;
@@ -155,7 +153,7 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> Result<(EvalOutcome, Checkpoint
     let indices = match req.split {
         None => (0..ds.len()).collect(),
         // The run's own held-apart images: its test fold under cross-validation.
-        Some(kind) => held_apart(ds.as_ref(), &DataConfig { split: kind, ..cfg.data.clone() }).1,
+        Some(kind) => held_apart(ds.as_ref(), &DataConfig { split: kind, ..cfg.experiment.data.clone() }).1,
     };
     if indices.is_empty() {
         return Err(TrainError::Config(format!("{}: no images to evaluate", path.display())));
@@ -174,11 +172,11 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> Result<(EvalOutcome, Checkpoint
 /// Where the synthetic set of a checkpoint's run is (its `--path` or `<run>/data`).
 fn synthetic_dir_of(ckpt: &Checkpoint) -> Result<PathBuf> {
     let cfg = &ckpt.meta.config;
-    if let Some(p) = &cfg.data.path {
+    if let Some(p) = &cfg.experiment.data.path {
         return Ok(p.clone());
     }
-    let run =
-        crate::layout::RunLayout::of_checkpoint(&ckpt.sidecar).map_or_else(|| cfg.out.clone(), |l| l.root);
+    let run = crate::layout::RunLayout::of_checkpoint(&ckpt.sidecar)
+        .map_or_else(|| cfg.runtime.out.clone(), |l| l.root);
     let dir = run.join("data");
     if dir.is_dir() {
         Ok(dir)
@@ -210,5 +208,13 @@ pub fn training_predictor(
     device: Device,
     precision: Precision,
 ) -> Result<Predictor> {
-    Ok(Predictor::new(vs, &cfg.net, cfg.crop_config(), cfg.input, cfg.decode_config(), device, precision)?)
+    Ok(Predictor::new(
+        vs,
+        &cfg.experiment.net,
+        cfg.experiment.crop,
+        cfg.experiment.input()?,
+        cfg.experiment.decode_config(),
+        device,
+        precision,
+    )?)
 }

@@ -203,10 +203,10 @@ fn input_for_channels(path: &Path, channels: i64) -> Result<InputMode> {
 /// S = 224 (the official input), GR-ConvNet with binary labels (its training targets).
 pub fn imported_config(out: &Path, channel_size: i64, input: InputMode) -> TrainConfig {
     let mut cfg = TrainConfig::paper(DatasetKind::Cornell);
-    cfg.out = out.to_path_buf();
-    cfg.set_input(input);
-    cfg.set_model_and_labels(ModelKind::GrConvNet);
-    cfg.net.base_channels = channel_size;
+    cfg.runtime.out = out.to_path_buf();
+    cfg.experiment.set_input(input);
+    cfg.experiment.set_model_and_labels(ModelKind::GrConvNet);
+    cfg.experiment.net.base_channels = channel_size;
     cfg
 }
 
@@ -235,7 +235,7 @@ pub fn import_grconvnet(req: &ImportRequest) -> Result<ImportOutcome> {
     }
     let cfg = imported_config(&req.out, channel_size, input);
     let vs = VarStore::new(Device::Cpu);
-    let _net = grasp_net::try_build(&vs.root(), &cfg.net)?;
+    let _net = grasp_net::try_build(&vs.root(), &cfg.experiment.net)?;
     let what = format!("GR-ConvNet3 with channel_size {channel_size} and {channels} input channels");
     check_keys(path, &vs, &tensors, &what)?;
     tch::no_grad(|| {
@@ -261,15 +261,20 @@ fn imported_meta(cfg: &TrainConfig) -> CheckpointMeta {
         role: "best".into(),
         epoch: 0,
         config: cfg.clone(),
-        net: cfg.net.clone(),
-        encode: cfg.encode_config(),
-        decode: cfg.decode_config(),
-        crop: cfg.crop_config(),
+        net: cfg.experiment.net.clone(),
+        encode: cfg.experiment.encode_config(),
+        decode: cfg.experiment.decode_config(),
+        crop: cfg.experiment.crop,
         val_loss: None,
         val_success: None,
         best_val_loss: None,
         best_epoch: None,
-        schedule: Plateau::new(cfg.lr, cfg.lr_factor, cfg.lr_patience, cfg.min_lr),
+        schedule: Plateau::new(
+            cfg.experiment.schedule.lr,
+            cfg.experiment.schedule.lr_factor,
+            cfg.experiment.schedule.lr_patience,
+            cfg.experiment.schedule.min_lr,
+        ),
         adam_step: 0,
         weights_file: String::new(),
         weights_hash: String::new(),

@@ -8,7 +8,7 @@
 //! use grasp_train::{evaluate_checkpoint, train, DatasetKind, EvalOptions, EvalRequest, TrainConfig};
 //!
 //! let mut cfg = TrainConfig::quick(DatasetKind::Synthetic);
-//! cfg.out = "runs/example".into();
+//! cfg.runtime.out = "runs/example".into(); // the experiment is `cfg.experiment`
 //! let outcome = train(&cfg).unwrap(); // trains, then evaluates `best` on the test part
 //! println!("{:?} {:?}", outcome.best_checkpoint, outcome.test.map(|t| t.summary.success_rate));
 //! let req = EvalRequest {
@@ -61,8 +61,8 @@ mod train;
 pub use bench::{bench_train, BenchTrainConfig, BenchTrainReport};
 pub use checkpoint::{Checkpoint, CheckpointMeta};
 pub use config::{
-    AdamConfig, DataConfig, DatasetKind, Fold, LrSchedule, Preset, Selection, SplitKind, SynthSpec,
-    TrainConfig,
+    AdamConfig, DataConfig, DatasetKind, Experiment, Fold, LrSchedule, Preset, Runtime, Schedule, Selection,
+    SplitKind, SynthSpec, TrainConfig,
 };
 pub use cv::{cross_validate, CvOutcome, FoldResult};
 pub use error::{Result, TrainError};

@@ -77,16 +77,16 @@ pub fn render_markdown(
         let _ = writeln!(
             m,
             "- trained: preset {}, labels {}, input {}, S = {} px (window {} px), {} epochs (best epoch {}), batch {}, lr {}, {}",
-            c.preset,
-            c.labels,
-            c.input,
-            c.size,
-            c.window_px.map_or(c.size as f64, |w| w),
+            c.experiment.preset,
+            c.experiment.labels,
+            c.experiment.input().map_or_else(|_| "?".into(), |i| i.to_string()),
+            c.experiment.crop.size_px,
+            c.experiment.crop.window_px.map_or(c.experiment.crop.size_px as f64, |w| w),
             meta.epoch,
             meta.best_epoch.map_or("-".into(), |e| e.to_string()),
-            c.batch,
-            c.lr,
-            c.precision.name()
+            c.experiment.schedule.batch,
+            c.experiment.schedule.lr,
+            c.runtime.precision.name()
         );
         let n = &meta.net;
         let _ = writeln!(

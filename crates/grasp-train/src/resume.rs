@@ -1,13 +1,12 @@
 //! Starting a run: a fresh one (config and empty log written, optional initial weights) or the
 //! continuation of `checkpoints/last` (same configuration, weights, Adam moments, schedule, log).
 use crate::checkpoint::{self, Checkpoint};
-use crate::config::TrainConfig;
+use crate::config::{Runtime, TrainConfig};
 use crate::engine::Engine;
 use crate::error::{Result, TrainError};
 use crate::layout::RunLayout;
 use crate::log::{self, EpochRecord};
 use crate::train::{State, TrainObserver, TrainOptions};
-use std::path::PathBuf;
 
 /// The checkpoint to continue from: `last` when `--resume` finds one, `None` for a fresh run.
 /// Refuses a resume with another configuration and a fresh run over an existing one.
@@ -24,7 +23,7 @@ pub(crate) fn checkpoint_to_resume(
         if !diff.is_empty() {
             return Err(TrainError::Config(format!(
                 "--resume: {} was trained with another configuration (differs in: {}); use the same flags \
-                 (only --epochs, --stop-patience, --threads may change) or another --out",
+                 (only --epochs, --stop-patience, --threads, --workers, --precision may change) or another --out",
                 last.display(),
                 diff.join(", ")
             )));
@@ -77,14 +76,14 @@ pub(crate) fn start_fresh(
     layout: &RunLayout,
     obs: &mut dyn TrainObserver,
 ) -> Result<()> {
-    if let Some(init) = &cfg.init_from {
+    if let Some(init) = &cfg.experiment.init_from {
         let ck = Checkpoint::open(init)?;
-        if ck.meta.net != cfg.net {
+        if ck.meta.net != cfg.experiment.net {
             return Err(TrainError::Config(format!(
                 "--init-from {}: its network ({:?}) is not the one to train ({:?})",
                 ck.sidecar.display(),
                 ck.meta.net,
-                cfg.net
+                cfg.experiment.net
             )));
         }
         checkpoint::load_weights(&mut engine.vs, &ck.weights)?;
@@ -94,21 +93,17 @@ pub(crate) fn start_fresh(
     crate::fsutil::write_bytes(&layout.log(), b"")
 }
 
-/// Fields of two configurations whose JSON differs (dotted paths), ignoring those a resumed run
-/// may change.
+/// Fields of two configurations whose JSON differs (dotted paths of the file format), ignoring
+/// those a resumed run may change: the budget and the runtime settings but the device (a run
+/// resumes with the device it was trained on; precision, threads, workers and folder may change).
 pub(crate) fn config_differences(a: &TrainConfig, b: &TrainConfig) -> Vec<String> {
     let norm = |c: &TrainConfig| {
-        let mut c = c.clone();
+        let mut experiment = c.experiment.clone();
         // The budget may grow or shrink: a resumed run trains on, or stops sooner.
-        c.epochs = 0;
-        c.stop_patience = None;
-        c.threads = None;
-        c.workers = 0;
-        c.final_eval = false;
-        // Machine settings, not the experiment: a run may resume on another CPU.
-        c.precision = grasp_net::Precision::Fp32;
-        c.out = PathBuf::new();
-        serde_json::to_value(c).unwrap_or_default()
+        experiment.schedule.epochs = 0;
+        experiment.schedule.stop_patience = None;
+        let runtime = Runtime { device: c.runtime.device, ..a.runtime.clone() };
+        serde_json::to_value(TrainConfig { experiment, runtime }).unwrap_or_default()
     };
     let mut out = Vec::new();
     diff_values("", &norm(a), &norm(b), &mut out);
@@ -131,5 +126,31 @@ fn diff_values(prefix: &str, a: &serde_json::Value, b: &serde_json::Value, out: 
         }
         _ if a != b => out.push(prefix.to_string()),
         _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::config_differences;
+    use crate::{DatasetKind, TrainConfig};
+
+    #[test]
+    fn a_resume_may_change_the_budget_and_the_runtime_but_not_the_experiment_or_device() {
+        let a = TrainConfig::quick(DatasetKind::Synthetic);
+        let mut b = a.clone();
+        b.experiment.schedule.epochs += 5;
+        b.experiment.schedule.stop_patience = Some(3);
+        b.runtime.out = "elsewhere".into();
+        b.runtime.threads = Some(7);
+        b.runtime.workers = 3;
+        b.runtime.precision = grasp_net::Precision::Bf16;
+        b.runtime.final_eval = !a.runtime.final_eval;
+        assert!(config_differences(&a, &b).is_empty(), "{:?}", config_differences(&a, &b));
+
+        b.experiment.crop.size_px = 96;
+        b.experiment.schedule.lr *= 2.0;
+        b.runtime.device = grasp_infer::DeviceKind::Cuda(0);
+        // Named as in the file (and the flags), not as in memory.
+        assert_eq!(config_differences(&a, &b), ["device", "lr", "size"]);
     }
 }

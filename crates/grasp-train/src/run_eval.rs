@@ -22,7 +22,7 @@ pub(crate) fn validate(
     rec: &mut EpochRecord,
 ) -> Result<()> {
     let mut evaluator = Evaluator::try_new(sweep.clone())?;
-    let decode = cfg.decode_config();
+    let decode = cfg.experiment.decode_config();
     let mut sum = StepLoss::default();
     let mut n = 0usize;
     for batch in vl.epoch(0) {
@@ -87,20 +87,21 @@ pub(crate) fn final_evaluation(
         (data.split.test.clone(), "held-apart test part")
     };
     let opts = EvalOptions {
-        sweep: SweepConfig { top_n: cfg.top_n.max(1), ..SweepConfig::default() },
+        sweep: SweepConfig { top_n: cfg.experiment.top_n.max(1), ..SweepConfig::default() },
         batch: 1,
-        workers: cfg.workers,
+        workers: cfg.runtime.workers,
         peak_threshold: None,
     };
     let mut out = evaluate(&predictor, cfg, &data.dataset, indices, &opts)?;
-    out.report.dataset = cfg.data.dataset.to_string();
+    out.report.dataset = cfg.experiment.data.dataset.to_string();
     out.report.data_path = cfg
+        .experiment
         .data
         .path
         .as_ref()
         .map(|p| p.display().to_string())
         .or_else(|| Some(layout.data().display().to_string()));
-    out.report.split = format!("{}-wise {part}", cfg.data.split);
+    out.report.split = format!("{}-wise {part}", cfg.experiment.data.split);
     out.report.checkpoint = Some(ck.sidecar.display().to_string());
     let dir = layout.eval_dir();
     let (md, plots) = crate::report::write_eval_dir(&dir, &out, Some(&ck.meta), history)?;

@@ -2,8 +2,8 @@
 //! ReduceLROnPlateau, `best` and `last` checkpoints, the JSONL log, resume, and at the end the
 //! evaluation of `best` on the held-apart test images with report and plots.
 use crate::checkpoint::{self, code_version, CheckpointMeta, FORMAT_VERSION};
-use crate::config::{LrSchedule, Selection, TrainConfig};
-use crate::data::{input_tensor, loader, prepare, target_tensors, Item, ItemMaker};
+use crate::config::{LrSchedule, Schedule, Selection, TrainConfig};
+use crate::data::{input_tensor, loader, prepare, target_tensors, Item, ItemMaker, ItemUse};
 use crate::engine::{Engine, StepLoss};
 use crate::error::{Result, TrainError};
 use crate::eval::EvalReport;
@@ -100,9 +100,9 @@ pub(crate) struct State {
 }
 
 impl State {
-    fn new(cfg: &TrainConfig) -> Self {
+    fn new(s: &Schedule) -> Self {
         Self {
-            schedule: Plateau::new(cfg.lr, cfg.lr_factor, cfg.lr_patience, cfg.min_lr),
+            schedule: Plateau::new(s.lr, s.lr_factor, s.lr_patience, s.min_lr),
             best_val_loss: None,
             best_val_success: None,
             best_epoch: None,
@@ -143,10 +143,10 @@ fn meta(
         role: role.to_string(),
         epoch,
         config: cfg.clone(),
-        net: cfg.net.clone(),
-        encode: cfg.encode_config(),
-        decode: cfg.decode_config(),
-        crop: cfg.crop_config(),
+        net: cfg.experiment.net.clone(),
+        encode: cfg.experiment.encode_config(),
+        decode: cfg.experiment.decode_config(),
+        crop: cfg.experiment.crop,
         val_loss: rec.and_then(|r| r.val_loss),
         val_success: rec.and_then(|r| r.val_success),
         best_val_loss: st.best_val_loss,
@@ -169,53 +169,55 @@ pub fn train_with(
 ) -> Result<TrainOutcome> {
     let wall = Instant::now();
     cfg.validate()?;
-    let layout = RunLayout::new(&cfg.out);
+    let layout = RunLayout::new(&cfg.runtime.out);
     std::fs::create_dir_all(&layout.root).map_err(|e| TrainError::io(&layout.root, e))?;
     // One process per run folder; then what a killed earlier run left half-written goes.
     let _lock = crate::runlock::RunLock::acquire(&layout.root)?;
     crate::ckfiles::remove_stale(&layout.checkpoints())?;
-    if let Some(t) = cfg.threads {
+    if let Some(t) = cfg.runtime.threads {
         tch::set_num_threads(t.max(1) as i32);
     }
-    let device = cfg.device.device()?;
+    let device = cfg.runtime.device.device()?;
     let resume_from = resume::checkpoint_to_resume(cfg, opts, &layout, obs)?;
-    let mut engine = Engine::new(&cfg.net, cfg.seed, device, cfg.precision, cfg.adam, cfg.lr, cfg.loss)?;
+    let (e, s) = (&cfg.experiment, &cfg.experiment.schedule);
+    let mut engine = Engine::new(&e.net, e.seed, device, cfg.runtime.precision, e.adam, s.lr, e.loss)?;
     let (mut st, mut history) = match &resume_from {
         Some(ck) => resume::restore(&mut engine, ck, &layout)?,
         None => {
             resume::start_fresh(cfg, &mut engine, &layout, obs)?;
-            (State::new(cfg), Vec::new())
+            (State::new(&cfg.experiment.schedule), Vec::new())
         }
     };
 
     obs.on_message("preparing the data set");
     let data = prepare(cfg, &layout.root)?;
     write_split(&layout, &data)?;
-    let train_maker = ItemMaker { cfg: cfg.clone(), augment: true, for_eval: false, with_targets: true };
-    let val_maker = ItemMaker { cfg: cfg.clone(), augment: false, for_eval: true, with_targets: true };
-    let train_loader = loader(&data.dataset, data.split.train.clone(), train_maker, cfg.batch, cfg.seed);
+    let workers = cfg.runtime.workers;
+    let train_maker = ItemMaker::new(e, ItemUse::Train)?;
+    let val_maker = ItemMaker::new(e, ItemUse::Validate)?;
+    let train_loader = loader(&data.dataset, data.split.train.clone(), train_maker, s.batch, workers, e.seed);
     let val_indices =
         if data.split.val.is_empty() { data.split.test.clone() } else { data.split.val.clone() };
     let val_loader =
-        (!val_indices.is_empty()).then(|| loader(&data.dataset, val_indices, val_maker, cfg.batch, 0));
-    let batches = cfg
+        (!val_indices.is_empty()).then(|| loader(&data.dataset, val_indices, val_maker, s.batch, workers, 0));
+    let batches = s
         .max_batches_per_epoch
         .map_or(train_loader.batches_per_epoch(), |m| m.min(train_loader.batches_per_epoch()));
     obs.on_start(&RunInfo {
         run_dir: layout.root.clone(),
         start_epoch: st.start_epoch,
-        epochs: cfg.epochs,
+        epochs: s.epochs,
         batches_per_epoch: batches,
         train_images: data.split.train.len(),
         val_images: data.split.val.len(),
         test_images: data.split.test.len(),
     });
 
-    let sweep = SweepConfig { top_n: cfg.top_n.max(1), ..SweepConfig::default() };
+    let sweep = SweepConfig { top_n: e.top_n.max(1), ..SweepConfig::default() };
     let epochs = EpochRunner { cfg, layout: &layout, loader: &train_loader, batches };
     let (mut epochs_done, mut stopped_early) = (st.start_epoch, false);
-    for epoch in st.start_epoch..cfg.epochs {
-        if st.converged(cfg.stop_patience, epoch) {
+    for epoch in st.start_epoch..s.epochs {
+        if st.converged(s.stop_patience, epoch) {
             obs.on_message(&format!(
                 "converged: no better `best` in the {} epochs since epoch {}",
                 epoch - st.best_epoch.unwrap_or(0),
@@ -251,7 +253,7 @@ pub fn train_with(
         plots: Vec::new(),
         wall_s: 0.0,
     };
-    if cfg.final_eval && layout.best().is_file() {
+    if cfg.runtime.final_eval && layout.best().is_file() {
         obs.on_message("evaluating the best checkpoint on the held-apart images");
         let (report, report_md, plots) = final_evaluation(cfg, &layout, &data, &history, device)?;
         outcome.test = Some(report);
@@ -274,15 +276,16 @@ struct EpochRunner<'a> {
 impl EpochRunner<'_> {
     /// The learning rate of the cosine schedule at global step `step`.
     fn cosine_lr(&self, step: usize) -> f64 {
-        let total = self.cfg.epochs * self.batches;
-        let warmup = (self.cfg.warmup_frac.clamp(0.0, 1.0) * total as f64).round() as usize;
-        cosine_lr(self.cfg.lr, self.cfg.min_lr, warmup, total, step)
+        let s = &self.cfg.experiment.schedule;
+        let total = s.epochs * self.batches;
+        let warmup = (s.warmup_frac.clamp(0.0, 1.0) * total as f64).round() as usize;
+        cosine_lr(s.lr, s.min_lr, warmup, total, step)
     }
 
     /// Trains epoch `epoch` (0-based); gives its record with the training losses filled in.
     fn train(&self, engine: &mut Engine, epoch: usize, obs: &mut dyn TrainObserver) -> Result<EpochRecord> {
         let (cfg, batches) = (self.cfg, self.batches);
-        let cosine = cfg.lr_schedule == LrSchedule::Cosine;
+        let cosine = cfg.experiment.schedule.lr_schedule == LrSchedule::Cosine;
         if cosine {
             engine.adam.set_lr(self.cosine_lr(epoch * batches));
         }
@@ -305,7 +308,7 @@ impl EpochRunner<'_> {
             samples += items.len();
             obs.on_batch(&BatchProgress {
                 epoch: epoch + 1,
-                epochs: cfg.epochs,
+                epochs: cfg.experiment.schedule.epochs,
                 batch: b + 1,
                 batches,
                 loss: loss.total,
@@ -382,10 +385,10 @@ fn end_epoch(
         return Err(TrainError::NonFiniteLoss { epoch: rec.epoch, batch: 0, value: metric, kept });
     }
     let next_lr = st.schedule.step(metric);
-    if cfg.lr_schedule == LrSchedule::Plateau {
+    if cfg.experiment.schedule.lr_schedule == LrSchedule::Plateau {
         engine.adam.set_lr(next_lr);
     }
-    if st.improves(cfg.select_by, metric, rec.val_success) {
+    if st.improves(cfg.experiment.schedule.select_by, metric, rec.val_success) {
         st.best_val_loss = Some(metric);
         st.best_val_success = rec.val_success;
         st.best_epoch = Some(rec.epoch);
@@ -420,7 +423,7 @@ mod tests {
 
     #[test]
     fn a_run_has_converged_once_best_is_patience_epochs_old() {
-        let mut st = State::new(&TrainConfig::quick(crate::DatasetKind::Synthetic));
+        let mut st = State::new(&TrainConfig::quick(crate::DatasetKind::Synthetic).experiment.schedule);
         assert!(!st.converged(Some(1), 5), "no best yet");
         st.best_epoch = Some(3);
         assert!(!st.converged(None, 100));

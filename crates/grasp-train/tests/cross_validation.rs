@@ -15,8 +15,8 @@ fn test_ids(run: &std::path::Path) -> Vec<String> {
 fn every_image_is_tested_once_and_finished_folds_are_reused() {
     let dir = tempfile::tempdir().unwrap();
     let mut cfg = common::tiny_config(&dir.path().join("cv"), &dir.path().join("data"), 10, 32);
-    cfg.epochs = 1;
-    cfg.data.split = SplitKind::Object;
+    cfg.experiment.schedule.epochs = 1;
+    cfg.experiment.data.split = SplitKind::Object;
     let cv = cross_validate(&cfg, 3, &mut Silent).unwrap();
     assert_eq!((cv.folds, cv.images, cv.per_fold.len()), (3, 10, 3));
     let mut seen = BTreeSet::new();

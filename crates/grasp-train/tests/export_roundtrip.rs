@@ -19,12 +19,12 @@ fn exported_module_matches_the_network() {
         ("gr", ModelKind::GrConvNet, None),
     ] {
         let mut cfg = common::tiny_config(&dir.path().join(name), &dir.path().join("data"), 8, 32);
-        cfg.set_model(model);
+        cfg.experiment.set_model(model);
         if head.is_some() {
-            cfg.net.angle_head_override = head;
+            cfg.experiment.net.angle_head_override = head;
         }
-        cfg.epochs = 1;
-        cfg.max_batches_per_epoch = Some(1);
+        cfg.experiment.schedule.epochs = 1;
+        cfg.experiment.schedule.max_batches_per_epoch = Some(1);
         let out = train(&cfg).unwrap();
         let module = dir.path().join(format!("{name}.pt"));
         let info = export(&out.best_checkpoint, &module).unwrap();
@@ -39,7 +39,7 @@ fn exported_module_matches_the_network() {
         let got = run_module(&module, &x).unwrap();
         assert_eq!(got.size(), expected.size(), "{name}");
         // quality, width and the angle: K = 18 classes or cos and sin.
-        let channels = match cfg.net.angle_head() {
+        let channels = match cfg.experiment.net.angle_head() {
             AngleHead::Classes => 20,
             AngleHead::CosSin => 4,
         };

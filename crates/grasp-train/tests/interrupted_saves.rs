@@ -10,10 +10,10 @@ use std::rc::Rc;
 
 fn tiny(dir: &Path, name: &str, epochs: usize) -> grasp_train::TrainConfig {
     let mut c = common::tiny_config(&dir.join(name), &dir.join("data"), 8, 32);
-    c.epochs = epochs;
-    c.max_batches_per_epoch = Some(1);
-    c.precision = Precision::Fp32;
-    c.net.base_channels = 8;
+    c.experiment.schedule.epochs = epochs;
+    c.experiment.schedule.max_batches_per_epoch = Some(1);
+    c.runtime.precision = Precision::Fp32;
+    c.experiment.net.base_channels = 8;
     c
 }
 
@@ -111,12 +111,12 @@ fn a_run_stopped_at_any_step_of_a_save_resumes_to_the_uninterrupted_weights() {
 fn a_second_run_on_a_busy_folder_is_refused_and_a_dead_runs_lock_is_not_an_obstacle() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = tiny(dir.path(), "busy", 1);
-    std::fs::create_dir_all(&cfg.out).unwrap();
+    std::fs::create_dir_all(&cfg.runtime.out).unwrap();
     let lock = std::fs::OpenOptions::new()
         .create(true)
         .truncate(false)
         .write(true)
-        .open(cfg.out.join("train.lock"))
+        .open(cfg.runtime.out.join("train.lock"))
         .unwrap();
     fs4::FileExt::try_lock(&lock).unwrap();
     let e = train(&cfg).unwrap_err();
@@ -124,7 +124,7 @@ fn a_second_run_on_a_busy_folder_is_refused_and_a_dead_runs_lock_is_not_an_obsta
     assert!(matches!(e, TrainError::RunBusy { .. }), "{msg}");
     assert!(msg.contains("another `grasp train` is running") && msg.contains("train.lock"), "{msg}");
     // Nothing was written by the refused run.
-    assert!(!cfg.out.join("log.jsonl").exists());
+    assert!(!cfg.runtime.out.join("log.jsonl").exists());
     // A lock file nobody holds (its process died) does not stop the next run.
     drop(lock);
     train(&cfg).unwrap();

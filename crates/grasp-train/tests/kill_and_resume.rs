@@ -18,11 +18,11 @@ use std::process::{Child, Command, Stdio};
 
 fn tiny(dir: &Path, name: &str) -> grasp_train::TrainConfig {
     let mut c = common::tiny_config(&dir.join(name), &dir.join("data"), 8, 32);
-    c.epochs = 3;
-    c.max_batches_per_epoch = Some(2);
-    c.precision = Precision::Fp32;
-    c.net.base_channels = 8;
-    c.threads = Some(1);
+    c.experiment.schedule.epochs = 3;
+    c.experiment.schedule.max_batches_per_epoch = Some(2);
+    c.runtime.precision = Precision::Fp32;
+    c.experiment.net.base_channels = 8;
+    c.runtime.threads = Some(1);
     c
 }
 
@@ -96,7 +96,7 @@ fn twenty_kills_at_random_moments_still_end_with_the_uninterrupted_weights() {
     let dir = tempfile::tempdir().unwrap();
     let reference = tiny(dir.path(), "reference");
     train(&reference).unwrap();
-    let expected = common::last_weights(&reference.out);
+    let expected = common::last_weights(&reference.runtime.out);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(14);
     let (mut kills, mut round) = (Vec::new(), 0);
     while kills.len() < 20 {
@@ -111,9 +111,9 @@ fn twenty_kills_at_random_moments_still_end_with_the_uninterrupted_weights() {
                 None => break,
             }
         }
-        let got = common::last_weights(&cfg.out);
+        let got = common::last_weights(&cfg.runtime.out);
         common::assert_same_weights(&expected, &got, &format!("after the kills {kills:#?}"));
-        let log = grasp_train::log::read(&cfg.out.join("log.jsonl")).unwrap();
+        let log = grasp_train::log::read(&cfg.runtime.out.join("log.jsonl")).unwrap();
         assert_eq!(log.iter().map(|r| r.epoch).collect::<Vec<_>>(), [1, 2, 3], "{kills:#?}");
     }
     // The kills hit batches and saves alike.

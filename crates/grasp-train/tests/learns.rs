@@ -14,7 +14,7 @@ use tch::Device;
 /// Success rate (Jaccard 0.25, 30 degrees, top-3) of the network in `vs` on every image of the
 /// run's data set.
 fn success(cfg: &TrainConfig, vs: &tch::nn::VarStore) -> f64 {
-    let data = prepare(cfg, &cfg.out).unwrap();
+    let data = prepare(cfg, &cfg.runtime.out).unwrap();
     let mut p = grasp_train::training_predictor(vs, cfg, Device::Cpu, Precision::Fp32).unwrap();
     p.set_top_n(3);
     let n = grasp_dataset::Dataset::len(data.dataset.as_ref());
@@ -29,14 +29,14 @@ fn success(cfg: &TrainConfig, vs: &tch::nn::VarStore) -> f64 {
 
 fn config(dir: &std::path::Path, name: &str, precision: Precision) -> TrainConfig {
     let mut c = common::tiny_config(&dir.join(name), &dir.join("data"), 16, 64);
-    c.window_px = Some(128.0);
-    c.epochs = 40;
-    c.lr_patience = 100;
-    c.data.train_fraction = 1.0;
-    c.data.val_fraction = 0.0;
-    c.augment = grasp_dataset::AugmentConfig::none();
-    c.precision = precision;
-    c.top_n = 3;
+    c.experiment.crop.window_px = Some(128.0);
+    c.experiment.schedule.epochs = 40;
+    c.experiment.schedule.lr_patience = 100;
+    c.experiment.data.train_fraction = 1.0;
+    c.experiment.data.val_fraction = 0.0;
+    c.experiment.augment = grasp_dataset::AugmentConfig::none();
+    c.runtime.precision = precision;
+    c.experiment.top_n = 3;
     c
 }
 
@@ -44,16 +44,16 @@ fn config(dir: &std::path::Path, name: &str, precision: Precision) -> TrainConfi
 fn short_training_beats_the_untrained_network_in_fp32_and_bf16() {
     let dir = tempfile::tempdir().unwrap();
     let base = config(dir.path(), "fp32", Precision::Fp32);
-    tch::manual_seed(base.seed as i64);
+    tch::manual_seed(base.experiment.seed as i64);
     let vs = tch::nn::VarStore::new(Device::Cpu);
-    let _net = grasp_net::build(&vs.root(), &base.net);
+    let _net = grasp_net::build(&vs.root(), &base.experiment.net);
     let untrained = success(&base, &vs);
 
     let mut rates = Vec::new();
     for (name, precision) in [("fp32", Precision::Fp32), ("bf16", Precision::Bf16)] {
         let cfg = config(dir.path(), name, precision);
         let out = train(&cfg).unwrap();
-        let log = grasp_train::log::read(&cfg.out.join("log.jsonl")).unwrap();
+        let log = grasp_train::log::read(&cfg.runtime.out.join("log.jsonl")).unwrap();
         assert!(
             log.last().unwrap().train_loss < 0.7 * log[0].train_loss,
             "{name}: the loss did not fall: {log:?}"
@@ -79,7 +79,7 @@ fn peak_threshold_override_decides_which_images_get_a_grasp(checkpoint: &std::pa
         let req = EvalRequest {
             checkpoint: checkpoint.to_path_buf(),
             dataset: DatasetKind::Synthetic,
-            path: cfg.data.path.clone(),
+            path: cfg.experiment.data.path.clone(),
             split: None,
             top_n: 1,
             precision: Precision::Fp32,

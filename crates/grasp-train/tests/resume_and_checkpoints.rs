@@ -15,9 +15,9 @@ fn weights(path: &std::path::Path) -> BTreeMap<String, Tensor> {
 
 fn tiny(dir: &std::path::Path, name: &str, epochs: usize) -> grasp_train::TrainConfig {
     let mut c = common::tiny_config(&dir.join(name), &dir.join("data"), 8, 32);
-    c.epochs = epochs;
-    c.max_batches_per_epoch = Some(2);
-    c.precision = Precision::Fp32;
+    c.experiment.schedule.epochs = epochs;
+    c.experiment.schedule.max_batches_per_epoch = Some(2);
+    c.runtime.precision = Precision::Fp32;
     c
 }
 
@@ -49,7 +49,7 @@ fn resume_gives_the_same_weights_as_an_uninterrupted_run() {
     }
     // A different configuration is refused, naming the field.
     let mut other = tiny(dir.path(), "parts", 4);
-    other.lr = 0.5;
+    other.experiment.schedule.lr = 0.5;
     let e = train_with(&other, &TrainOptions { resume: true }, &mut Silent).unwrap_err().to_string();
     assert!(e.contains("lr"), "{e}");
     // And a fresh run into an existing run folder is refused.
@@ -63,7 +63,7 @@ fn damaged_and_mismatched_checkpoints_are_refused_with_the_reason() {
     let out = train(&tiny(dir.path(), "run", 1)).unwrap();
     let ck = Checkpoint::open(&out.best_checkpoint).unwrap();
     assert_eq!(ck.meta.epoch, 1);
-    assert!(ck.meta.config.net.deformable);
+    assert!(ck.meta.config.experiment.net.deformable);
 
     // The paper net's weights do not fit GR-ConvNet: both kinds of keys are named.
     let mut vs = VarStore::new(Device::Cpu);
@@ -116,7 +116,7 @@ fn an_exploding_loss_stops_with_a_clear_message_and_keeps_the_last_good_checkpoi
     let dir = tempfile::tempdir().unwrap();
     // A good first epoch.
     let mut c = tiny(dir.path(), "boom", 1);
-    c.net.deformable = false;
+    c.experiment.net.deformable = false;
     train(&c).unwrap();
     // Then an absurd learning rate, planted in the checkpoint so that --resume accepts it.
     let last = dir.path().join("boom/checkpoints/last.json");
@@ -124,8 +124,8 @@ fn an_exploding_loss_stops_with_a_clear_message_and_keeps_the_last_good_checkpoi
     meta["config"]["lr"] = serde_json::json!(1e30);
     meta["schedule"]["lr"] = serde_json::json!(1e30);
     std::fs::write(&last, serde_json::to_string(&meta).unwrap()).unwrap();
-    c.lr = 1e30;
-    c.epochs = 3;
+    c.experiment.schedule.lr = 1e30;
+    c.experiment.schedule.epochs = 3;
     let e = train_with(&c, &TrainOptions { resume: true }, &mut Silent).unwrap_err();
     let msg = e.to_string();
     assert!(matches!(e, TrainError::NonFiniteLoss { epoch: 2, .. }), "{msg}");
@@ -170,7 +170,7 @@ fn a_run_with_stop_patience_ends_once_best_has_not_improved_for_that_many_epochs
     let dir = tempfile::tempdir().unwrap();
     for patience in [1, 2] {
         let mut c = tiny(dir.path(), &format!("p{patience}"), 8);
-        c.stop_patience = Some(patience);
+        c.experiment.schedule.stop_patience = Some(patience);
         let out = train(&c).unwrap();
         let log = grasp_train::log::read(&dir.path().join(format!("p{patience}/log.jsonl"))).unwrap();
         assert_eq!(log.len(), out.epochs_completed);
@@ -192,6 +192,6 @@ fn a_run_with_stop_patience_ends_once_best_has_not_improved_for_that_many_epochs
         }
     }
     let mut zero = tiny(dir.path(), "p0", 2);
-    zero.stop_patience = Some(0);
+    zero.experiment.schedule.stop_patience = Some(0);
     assert!(train(&zero).unwrap_err().to_string().contains("stop_patience"));
 }

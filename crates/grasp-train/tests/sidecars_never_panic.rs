@@ -11,18 +11,18 @@ use tch::{nn::VarStore, Device};
 
 fn seed_checkpoint(dir: &std::path::Path) -> std::path::PathBuf {
     let mut cfg = common::tiny_config(&dir.join("run"), &dir.join("data"), 8, 32);
-    cfg.net.base_channels = 8;
+    cfg.experiment.net.base_channels = 8;
     let vs = VarStore::new(Device::Cpu);
-    let _net = grasp_net::try_build(&vs.root(), &cfg.net).unwrap();
+    let _net = grasp_net::try_build(&vs.root(), &cfg.experiment.net).unwrap();
     let meta = CheckpointMeta {
         format_version: FORMAT_VERSION,
         code_version: code_version(),
         role: "best".into(),
         epoch: 1,
-        net: cfg.net.clone(),
-        encode: cfg.encode_config(),
-        decode: cfg.decode_config(),
-        crop: cfg.crop_config(),
+        net: cfg.experiment.net.clone(),
+        encode: cfg.experiment.encode_config(),
+        decode: cfg.experiment.decode_config(),
+        crop: cfg.experiment.crop,
         config: cfg,
         val_loss: None,
         val_success: None,

@@ -175,118 +175,117 @@ pub fn parse_range(text: &str) -> Result<(usize, usize)> {
     Ok((lo, hi))
 }
 
+/// `Some(v)` replaces the preset's value.
+fn set<T>(slot: &mut T, value: Option<T>) {
+    if let Some(v) = value {
+        *slot = v;
+    }
+}
+
 pub fn config_from_args(a: &Args) -> Result<TrainConfig> {
     let mut c = TrainConfig::preset(a.preset, a.dataset);
-    if let Some(i) = a.input {
-        c.set_input(i);
-    }
-    if let Some(m) = a.model {
-        // `--labels` below overrides the model's own labels.
-        c.set_model_and_labels(m);
-    }
-    if let Some(l) = a.labels {
-        c.labels = l;
-    }
-    c.net.deformable &= !a.no_dcn;
-    c.net.glff &= !a.no_glff;
-    c.net.multi_scale &= !a.single_scale;
-    if a.angle_head.is_some() {
-        c.net.angle_head_override = a.angle_head;
-    }
-    c.net.tail |= a.tail && c.net.model == ModelKind::Paper;
-    if let Some(s) = a.size {
-        c.size = s;
-    }
+    set_net_and_labels(a, &mut c.experiment);
+    set_schedule(a, &mut c.experiment.schedule)?;
+    set_data(a, &mut c.experiment.data)?;
+    let e = &mut c.experiment;
+    set(&mut e.crop.size_px, a.size);
     if a.window.is_some() {
-        c.window_px = a.window;
-    }
-    if let Some(v) = a.epochs {
-        c.epochs = v;
-    }
-    if a.stop_patience.is_some() {
-        c.stop_patience = a.stop_patience;
-    }
-    if let Some(v) = a.batch {
-        c.batch = v;
-    }
-    if let Some(v) = a.lr {
-        c.lr = v;
-    }
-    if let Some(v) = a.split {
-        c.data.split = v;
-    }
-    if let Some(v) = a.train_fraction {
-        c.data.train_fraction = v;
-    }
-    if let Some(v) = a.val_fraction {
-        c.data.val_fraction = v;
-    }
-    c.device = a.device;
-    c.precision = a.precision.resolve(c.device.device()?).precision;
-    if let Some(v) = a.lr_schedule {
-        c.lr_schedule = v;
-    }
-    if let Some(v) = a.warmup_frac {
-        anyhow::ensure!((0.0..1.0).contains(&v), "--warmup-frac must be in [0, 1), got {v}");
-        c.warmup_frac = v;
-    }
-    if let Some(v) = a.min_lr {
-        c.min_lr = v;
-    }
-    if let Some(v) = a.select_by {
-        c.select_by = v;
+        e.crop.window_px = a.window;
     }
     if a.init_from.is_some() {
-        c.init_from = a.init_from.clone();
+        e.init_from = a.init_from.clone();
     }
-    if let Some(v) = a.positive_weight {
-        anyhow::ensure!(v.is_finite() && v > 0.0, "--positive-weight must be a positive number, got {v}");
-        c.loss.positive_weight = v;
-    }
-    if let Some(v) = a.angle_weight {
-        anyhow::ensure!(v.is_finite() && v > 0.0, "--angle-weight must be a positive number, got {v}");
-        c.loss.angle_weight = v;
-    }
-    match a.angle_loss.as_deref() {
-        None => {}
-        Some("ce") => c.loss.angle_ce = true,
-        Some("l1") => c.loss.angle_ce = false,
-        Some(other) => anyhow::bail!("--angle-loss {other:?}: expected l1 or ce"),
-    }
-    if let Some(v) = a.base_channels {
-        c.net.base_channels = v;
-    }
+    set_loss(a, &mut e.loss)?;
     if let Some(name) = &a.augment {
-        c.augment = grasp_dataset::AugmentConfig::named(name).with_context(|| {
+        e.augment = grasp_dataset::AugmentConfig::named(name).with_context(|| {
             format!("--augment {name:?}: expected one of {}", grasp_dataset::AugmentConfig::NAMES.join(", "))
         })?;
     }
-    if let Some(text) = &a.synthetic_objects {
-        c.data.synth.objects = parse_range(text).with_context(|| format!("--synthetic-objects {text:?}"))?;
-    }
-    c.threads = a.threads;
-    if let Some(w) = a.workers {
-        c.workers = w;
-    }
-    c.seed = a.seed;
-    c.data.path = a.path.clone();
-    if let Some(n) = a.synthetic_count {
-        c.data.synth.count = n;
-    }
-    if let Some(s) = a.synthetic_seed {
-        c.data.synth.seed = s;
-    }
-    c.data.extra_synthetic = a.extra_synthetic;
-    c.data.max_images = a.max_images;
-    c.top_n = a.top_n.max(1);
-    c.final_eval = !a.no_eval;
-    c.out = match &a.out {
+    e.seed = a.seed;
+    e.top_n = a.top_n.max(1);
+    let r = &mut c.runtime;
+    r.device = a.device;
+    r.precision = a.precision.resolve(r.device.device()?).precision;
+    r.threads = a.threads;
+    set(&mut r.workers, a.workers);
+    r.final_eval = !a.no_eval;
+    r.out = match &a.out {
         Some(o) => o.clone(),
         None if a.resume => PathBuf::from("runs").join(a.preset.name()),
         None => default_out(a.preset),
     };
     c.validate()?;
     Ok(c)
+}
+
+/// The input first (a model keeps its channels), the model, then `--labels` over the model's own.
+fn set_net_and_labels(a: &Args, e: &mut grasp_train::Experiment) {
+    if let Some(i) = a.input {
+        e.set_input(i);
+    }
+    if let Some(m) = a.model {
+        e.set_model_and_labels(m);
+    }
+    set(&mut e.labels, a.labels);
+    let net = &mut e.net;
+    net.deformable &= !a.no_dcn;
+    net.glff &= !a.no_glff;
+    net.multi_scale &= !a.single_scale;
+    if a.angle_head.is_some() {
+        net.angle_head_override = a.angle_head;
+    }
+    net.tail |= a.tail && net.model == ModelKind::Paper;
+    set(&mut net.base_channels, a.base_channels);
+}
+
+fn set_schedule(a: &Args, s: &mut grasp_train::Schedule) -> Result<()> {
+    set(&mut s.epochs, a.epochs);
+    if a.stop_patience.is_some() {
+        s.stop_patience = a.stop_patience;
+    }
+    set(&mut s.batch, a.batch);
+    set(&mut s.lr, a.lr);
+    set(&mut s.lr_schedule, a.lr_schedule);
+    if let Some(v) = a.warmup_frac {
+        anyhow::ensure!((0.0..1.0).contains(&v), "--warmup-frac must be in [0, 1), got {v}");
+        s.warmup_frac = v;
+    }
+    set(&mut s.min_lr, a.min_lr);
+    set(&mut s.select_by, a.select_by);
+    Ok(())
+}
+
+fn set_data(a: &Args, d: &mut grasp_train::DataConfig) -> Result<()> {
+    set(&mut d.split, a.split);
+    set(&mut d.train_fraction, a.train_fraction);
+    set(&mut d.val_fraction, a.val_fraction);
+    if let Some(text) = &a.synthetic_objects {
+        d.synth.objects = parse_range(text).with_context(|| format!("--synthetic-objects {text:?}"))?;
+    }
+    d.path = a.path.clone();
+    set(&mut d.synth.count, a.synthetic_count);
+    set(&mut d.synth.seed, a.synthetic_seed);
+    d.extra_synthetic = a.extra_synthetic;
+    d.max_images = a.max_images;
+    Ok(())
+}
+
+fn set_loss(a: &Args, l: &mut grasp_net::LossConfig) -> Result<()> {
+    if let Some(v) = a.positive_weight {
+        anyhow::ensure!(v.is_finite() && v > 0.0, "--positive-weight must be a positive number, got {v}");
+        l.positive_weight = v;
+    }
+    if let Some(v) = a.angle_weight {
+        anyhow::ensure!(v.is_finite() && v > 0.0, "--angle-weight must be a positive number, got {v}");
+        l.angle_weight = v;
+    }
+    match a.angle_loss.as_deref() {
+        None => {}
+        Some("ce") => l.angle_ce = true,
+        Some("l1") => l.angle_ce = false,
+        Some(other) => anyhow::bail!("--angle-loss {other:?}: expected l1 or ce"),
+    }
+    Ok(())
 }
 
 struct Bar {
@@ -362,21 +361,21 @@ impl TrainObserver for Bar {
 pub fn run(args: Args) -> Result<()> {
     let cfg = config_from_args(&args)?;
     let mut bar = Bar { pb: None, start_epoch: 0, batches: 0 };
-    let decision = args.precision.resolve(cfg.device.device()?);
+    let decision = args.precision.resolve(cfg.runtime.device.device()?);
     bar.say(&format!("precision {} ({})", decision.precision.name(), decision.reason));
     if let Some(k) = args.folds {
         let result = grasp_train::cross_validate(&cfg, k, &mut bar);
         if let Some(pb) = &bar.pb {
             pb.finish_and_clear();
         }
-        let cv = result.with_context(|| format!("cross-validating into {}", cfg.out.display()))?;
+        let cv = result.with_context(|| format!("cross-validating into {}", cfg.runtime.out.display()))?;
         return print_cv(&cv, args.json);
     }
     let result = grasp_train::train_with(&cfg, &TrainOptions { resume: args.resume }, &mut bar);
     if let Some(pb) = &bar.pb {
         pb.finish_and_clear();
     }
-    let outcome = result.with_context(|| format!("training into {}", cfg.out.display()))?;
+    let outcome = result.with_context(|| format!("training into {}", cfg.runtime.out.display()))?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&outcome)?);
         return Ok(());

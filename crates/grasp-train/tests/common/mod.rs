@@ -7,19 +7,19 @@ use std::path::Path;
 /// loader thread, two libtorch threads.
 pub fn tiny_config(out: &Path, data: &Path, count: usize, size: usize) -> TrainConfig {
     let mut c = TrainConfig::quick(DatasetKind::Synthetic);
-    c.out = out.to_path_buf();
-    c.data.path = Some(data.to_path_buf());
-    c.data.synth = SynthSpec { count, seed: 7, image_width_px: 320, objects: (1, 4) };
-    c.size = size;
-    c.window_px = Some(160.0);
-    c.batch = 4;
-    c.workers = 1;
-    c.threads = Some(2);
-    c.final_eval = false;
+    c.runtime.out = out.to_path_buf();
+    c.experiment.data.path = Some(data.to_path_buf());
+    c.experiment.data.synth = SynthSpec { count, seed: 7, image_width_px: 320, objects: (1, 4) };
+    c.experiment.crop.size_px = size;
+    c.experiment.crop.window_px = Some(160.0);
+    c.experiment.schedule.batch = 4;
+    c.runtime.workers = 1;
+    c.runtime.threads = Some(2);
+    c.runtime.final_eval = false;
     // The resume tests change --epochs between the parts of a run; a cosine schedule spans the
     // whole run, so it would differ. The plateau schedule does not depend on the epoch count.
-    c.lr_schedule = grasp_train::LrSchedule::Plateau;
-    c.select_by = grasp_train::Selection::Loss;
+    c.experiment.schedule.lr_schedule = grasp_train::LrSchedule::Plateau;
+    c.experiment.schedule.select_by = grasp_train::Selection::Loss;
     c
 }
 
