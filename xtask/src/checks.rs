@@ -105,3 +105,26 @@ fn top_level_holds_only_the_agreed_entries() {
         assert!(allowed.contains(&top), "unexpected top-level entry tracked: {top}");
     }
 }
+
+/// Issue 15: no source file over 450 lines (the brief's "files under about 400 lines", with room
+/// for a file mid-split). Walks the tracked Rust and Python sources.
+#[test]
+fn no_source_file_is_over_450_lines() {
+    let out = Command::new("git")
+        .current_dir(workspace_root())
+        .args(["ls-files", "--", "*.rs", "*.py"])
+        .output()
+        .expect("git ls-files runs");
+    assert!(out.status.success(), "git ls-files failed: {}", String::from_utf8_lossy(&out.stderr));
+    let files = String::from_utf8_lossy(&out.stdout);
+    assert!(files.lines().count() > 100, "git ls-files listed too few sources:\n{files}");
+    let long: Vec<String> = files
+        .lines()
+        .filter_map(|f| {
+            let text = std::fs::read_to_string(workspace_root().join(f)).ok()?;
+            let n = text.lines().count();
+            (n > 450).then(|| format!("{f}: {n} lines"))
+        })
+        .collect();
+    assert!(long.is_empty(), "split these files (450 lines at most): {long:?}");
+}
