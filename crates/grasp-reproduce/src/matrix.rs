@@ -197,44 +197,48 @@ pub fn base_config(
             // resampled), the paper's width, at most 12 epochs. The angle as cos/sin maps (the
             // quick preset's): with the paper's K classes no variant learned how to turn at this
             // budget (32-44 % on synthetic scenes; docs/training.md, "The angle head").
-            c.experiment.crop.size_px = QUICK_SIZE;
-            c.experiment.schedule.epochs = QUICK_EPOCHS;
-            c.experiment.schedule.stop_patience = Some(QUICK_STOP_PATIENCE);
-            c.experiment.schedule.lr_patience = 2;
             c.runtime.precision = grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cpu).precision;
-            c.experiment.data.synth.count = QUICK_SYNTH_TRAIN + SYNTH_TEST_SCENES;
+            let e = &mut c.experiment;
+            e.crop.size_px = QUICK_SIZE;
+            e.schedule.epochs = QUICK_EPOCHS;
+            e.schedule.stop_patience = Some(QUICK_STOP_PATIENCE);
+            e.schedule.lr_patience = 2;
+            e.data.synth.count = QUICK_SYNTH_TRAIN + SYNTH_TEST_SCENES;
             c
         }
     };
-    c.experiment.data.split_seed = 0;
-    c.experiment.data.synth.seed = 0;
+    let e = &mut c.experiment;
+    let d = &mut e.data;
+    d.split_seed = 0;
+    d.synth.seed = 0;
+    let extra_synthetic = if budget == Budget::Quick { QUICK_EXTRA_SYNTH } else { 800 };
     match dataset {
         DatasetKind::Synthetic => {
-            c.experiment.data.split = SplitKind::Image;
-            let n = c.experiment.data.synth.count;
-            c.experiment.data.train_fraction = (n - SYNTH_TEST_SCENES) as f64 / n as f64;
-            c.experiment.data.val_fraction = 0.2;
-            c.experiment.data.path = Some(work.join("data").join(c.experiment.data.synth.cache_key()));
+            d.split = SplitKind::Image;
+            let n = d.synth.count;
+            d.train_fraction = (n - SYNTH_TEST_SCENES) as f64 / n as f64;
+            d.val_fraction = 0.2;
+            d.path = Some(work.join("data").join(d.synth.cache_key()));
         }
         DatasetKind::Cornell => {
-            c.experiment.data.path = Some(cornell.to_path_buf());
-            c.experiment.data.split = SplitKind::Image;
-            c.experiment.data.train_fraction = 0.75;
-            c.experiment.data.extra_synthetic = if budget == Budget::Quick { QUICK_EXTRA_SYNTH } else { 800 };
+            d.path = Some(cornell.to_path_buf());
+            d.split = SplitKind::Image;
+            d.train_fraction = 0.75;
+            d.extra_synthetic = extra_synthetic;
         }
         DatasetKind::Jacquard => {
-            c.experiment.data.path = Some(jacquard.to_path_buf());
+            d.path = Some(jacquard.to_path_buf());
             // Object-wise: the test objects are never seen in training.
-            c.experiment.data.split = SplitKind::Object;
-            c.experiment.data.train_fraction = 0.6;
-            c.experiment.data.extra_synthetic = if budget == Budget::Quick { QUICK_EXTRA_SYNTH } else { 800 };
+            d.split = SplitKind::Object;
+            d.train_fraction = 0.6;
+            d.extra_synthetic = extra_synthetic;
             // Jacquard's 1024 px views show the object over about 600 px.
-            c.experiment.crop.window_px = Some(if budget == Budget::Quick { 640.0 } else { 1024.0 });
+            e.crop.window_px = Some(if budget == Budget::Quick { 640.0 } else { 1024.0 });
         }
     }
     if budget == Budget::Quick && dataset != DatasetKind::Synthetic {
-        c.experiment.schedule.stop_patience = None;
-        c.experiment.schedule.epochs = QUICK_REAL_EPOCHS;
+        e.schedule.stop_patience = None;
+        e.schedule.epochs = QUICK_REAL_EPOCHS;
     }
     c
 }
