@@ -266,6 +266,13 @@ impl TrainConfig {
     }
 }
 
+impl Schedule {
+    /// The plateau schedule's starting state (the learning rate before any epoch).
+    pub fn plateau(&self) -> crate::schedule::Plateau {
+        crate::schedule::Plateau::new(self.lr, self.lr_factor, self.lr_patience, self.min_lr)
+    }
+}
+
 impl Experiment {
     /// The input the network takes, read from its input channels (each count names one mode).
     pub fn input(&self) -> Result<InputMode> {

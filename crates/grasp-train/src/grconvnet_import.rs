@@ -20,7 +20,6 @@
 use crate::checkpoint::{self, code_version, CheckpointMeta, FORMAT_VERSION};
 use crate::config::{DatasetKind, TrainConfig};
 use crate::error::{Result, TrainError};
-use crate::schedule::Plateau;
 use grasp_dataset::InputMode;
 use grasp_net::ModelKind;
 use std::collections::BTreeMap;
@@ -269,12 +268,7 @@ fn imported_meta(cfg: &TrainConfig) -> CheckpointMeta {
         val_success: None,
         best_val_loss: None,
         best_epoch: None,
-        schedule: Plateau::new(
-            cfg.experiment.schedule.lr,
-            cfg.experiment.schedule.lr_factor,
-            cfg.experiment.schedule.lr_patience,
-            cfg.experiment.schedule.min_lr,
-        ),
+        schedule: cfg.experiment.schedule.plateau(),
         adam_step: 0,
         weights_file: String::new(),
         weights_hash: String::new(),

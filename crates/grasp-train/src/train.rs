@@ -102,7 +102,7 @@ pub(crate) struct State {
 impl State {
     fn new(s: &Schedule) -> Self {
         Self {
-            schedule: Plateau::new(s.lr, s.lr_factor, s.lr_patience, s.min_lr),
+            schedule: s.plateau(),
             best_val_loss: None,
             best_val_success: None,
             best_epoch: None,
