@@ -85,3 +85,15 @@ fn devices_are_read_by_the_one_parser_of_every_command() {
         assert!(err.contains("cuda:1") && err.contains("CUDA device(s)"), "{err}");
     }
 }
+
+/// The paper net's switches mean nothing for GR-ConvNet: `train` refuses them as `model-info`
+/// does, before any data is made.
+#[test]
+fn paper_net_switches_on_grconvnet_are_refused() {
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("refusals-grconvnet");
+    for flag in ["--no-dcn", "--no-glff", "--single-scale", "--tail"] {
+        let err = refused(&["train", "--model", "grconvnet", flag, "--out", out.to_str().unwrap()]);
+        assert!(err.contains("--model paper only") && err.contains(flag), "{flag}: {err}");
+        assert!(!out.exists(), "{flag}: the refused run created {}", out.display());
+    }
+}

@@ -184,7 +184,7 @@ fn set<T>(slot: &mut T, value: Option<T>) {
 
 pub fn config_from_args(a: &Args) -> Result<TrainConfig> {
     let mut c = TrainConfig::preset(a.preset, a.dataset);
-    set_net_and_labels(a, &mut c.experiment);
+    set_net_and_labels(a, &mut c.experiment)?;
     set_schedule(a, &mut c.experiment.schedule)?;
     set_data(a, &mut c.experiment.data)?;
     let e = &mut c.experiment;
@@ -219,7 +219,7 @@ pub fn config_from_args(a: &Args) -> Result<TrainConfig> {
 }
 
 /// The input first (a model keeps its channels), the model, then `--labels` over the model's own.
-fn set_net_and_labels(a: &Args, e: &mut grasp_train::Experiment) {
+fn set_net_and_labels(a: &Args, e: &mut grasp_train::Experiment) -> Result<()> {
     if let Some(i) = a.input {
         e.set_input(i);
     }
@@ -228,14 +228,20 @@ fn set_net_and_labels(a: &Args, e: &mut grasp_train::Experiment) {
     }
     set(&mut e.labels, a.labels);
     let net = &mut e.net;
+    // As `model-info` and `bench-infer`: GR-ConvNet has none of the paper net's parts.
+    anyhow::ensure!(
+        net.model == ModelKind::Paper || !(a.no_dcn || a.no_glff || a.single_scale || a.tail),
+        "--no-dcn, --no-glff, --single-scale and --tail apply to --model paper only"
+    );
     net.deformable &= !a.no_dcn;
     net.glff &= !a.no_glff;
     net.multi_scale &= !a.single_scale;
     if a.angle_head.is_some() {
         net.angle_head_override = a.angle_head;
     }
-    net.tail |= a.tail && net.model == ModelKind::Paper;
+    net.tail |= a.tail;
     set(&mut net.base_channels, a.base_channels);
+    Ok(())
 }
 
 fn set_schedule(a: &Args, s: &mut grasp_train::Schedule) -> Result<()> {
