@@ -1,9 +1,13 @@
 //! Training and evaluating the matrix: each run once, a finished run of the same configuration
-//! (the same fingerprint) reused, so an interrupted reproduction continues where it stopped.
+//! (the same fingerprint) reused and an interrupted one resumed, so an interrupted reproduction
+//! continues where it stopped.
 use crate::matrix::{self, Budget, CurvePoint, RunResult, RunSpec};
 use crate::{report, to_json, write_atomic, ReproduceError};
 use grasp_net::Precision;
-use grasp_train::{DeviceKind, EvalOptions, EvalReport, EvalRequest, TrainConfig};
+use grasp_train::{
+    Checkpoint, DeviceKind, EvalOptions, EvalReport, EvalRequest, Silent, TrainConfig, TrainOptions,
+    TrainOutcome,
+};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -101,6 +105,9 @@ pub enum Progress<'a> {
     Run { index: usize, total: usize, spec: &'a RunSpec, elapsed_s: f64 },
     /// The run's earlier `result.json` has its configuration: it is not trained again.
     Reusing { result: &'a Path },
+    /// An interrupted run of this configuration continues from its `last` checkpoint, after
+    /// `epochs` finished epochs.
+    Resuming { checkpoint: &'a Path, epochs: usize },
 }
 
 /// Trains and evaluates every selected run (or reuses it), then writes the report; gives the
@@ -150,13 +157,7 @@ fn run_one(
             return Ok(done);
         }
     }
-    if cfg.runtime.out.exists() {
-        // A stale or interrupted run of another configuration: start it afresh.
-        std::fs::remove_dir_all(&cfg.runtime.out)
-            .map_err(|e| ReproduceError::io("clear", &cfg.runtime.out, e))?;
-    }
-    let outcome =
-        grasp_train::train(cfg).map_err(|e| ReproduceError::train("training", &cfg.runtime.out, e))?;
+    let (outcome, earlier_s) = train_or_resume(cfg, &fingerprint, progress)?;
     let eval =
         outcome.test.clone().ok_or_else(|| ReproduceError::NoTestEvaluation(cfg.runtime.out.clone()))?;
     let result = RunResult {
@@ -167,13 +168,50 @@ fn run_one(
         fingerprint,
         best_guess: Some(best_guess(cfg, &eval)?),
         eval,
-        train_wall_s: outcome.wall_s,
+        train_wall_s: earlier_s + outcome.wall_s,
         epochs: outcome.epochs_completed,
         stopped_early: outcome.stopped_early,
         curve: learning_curve(cfg)?,
     };
     write_atomic(&result_path, &to_json(&result_path, &result)?)?;
     Ok(result)
+}
+
+/// Trains the run, or continues it from its `last` checkpoint when an interrupted reproduction
+/// left one of this configuration (a killed session loses at most the epoch in progress). Gives
+/// the outcome and the training seconds of the epochs before the resume (from the log).
+fn train_or_resume(
+    cfg: &TrainConfig,
+    fingerprint: &str,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<(TrainOutcome, f64), ReproduceError> {
+    let out = &cfg.runtime.out;
+    let layout = grasp_train::RunLayout::new(out);
+    let last = layout.last();
+    let resume_at = Checkpoint::open(&last)
+        .ok()
+        .filter(|ck| matrix::fingerprint(&ck.meta.config) == fingerprint)
+        .map(|ck| ck.meta.epoch);
+    let earlier_s = match resume_at {
+        Some(epoch) => {
+            let log = layout.log();
+            let records = grasp_train::log::read(&log)
+                .map_err(|e| ReproduceError::train("reading the log", &log, e))?;
+            progress(Progress::Resuming { checkpoint: &last, epochs: epoch });
+            records.iter().filter(|r| r.epoch <= epoch).map(|r| r.epoch_s).sum()
+        }
+        None => {
+            if out.exists() {
+                // A stale run of another configuration: start it afresh.
+                std::fs::remove_dir_all(out).map_err(|e| ReproduceError::io("clear", out, e))?;
+            }
+            0.0
+        }
+    };
+    let opts = TrainOptions { resume: resume_at.is_some() };
+    let outcome = grasp_train::train_with(cfg, &opts, &mut Silent)
+        .map_err(|e| ReproduceError::train("training", out, e))?;
+    Ok((outcome, earlier_s))
 }
 
 /// The run's best checkpoint on its test images, every image's best peak kept.
@@ -218,4 +256,75 @@ fn learning_curve(cfg: &TrainConfig) -> Result<Vec<CurvePoint>, ReproduceError> 
 
 fn read_result(path: &Path) -> Option<RunResult> {
     serde_json::from_slice(&std::fs::read(path).ok()?).ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use grasp_train::{BatchProgress, DatasetKind, SynthSpec, TrainObserver};
+
+    fn tiny(dir: &Path) -> TrainConfig {
+        let mut c = TrainConfig::quick(DatasetKind::Synthetic);
+        c.runtime.out = dir.join("run");
+        c.runtime.precision = Precision::Fp32;
+        c.runtime.workers = 1;
+        c.runtime.final_eval = false;
+        let e = &mut c.experiment;
+        e.data.path = Some(dir.join("data"));
+        e.data.synth = SynthSpec { count: 8, seed: 7, image_width_px: 320, objects: (1, 1) };
+        e.crop.size_px = 32;
+        e.crop.window_px = Some(160.0);
+        e.net.base_channels = 8;
+        e.schedule.batch = 4;
+        e.schedule.epochs = 2;
+        e.schedule.max_batches_per_epoch = Some(1);
+        c
+    }
+
+    /// Stands for a killed session: the run stops in its second epoch, after `last` of the first.
+    struct KilledInEpochTwo;
+    impl TrainObserver for KilledInEpochTwo {
+        fn on_batch(&mut self, p: &BatchProgress) {
+            if p.epoch == 2 {
+                std::panic::panic_any("killed".to_string());
+            }
+        }
+    }
+
+    fn events(cfg: &TrainConfig) -> (TrainOutcome, f64, Vec<usize>) {
+        let mut resumed = Vec::new();
+        let (outcome, earlier_s) = train_or_resume(cfg, &matrix::fingerprint(cfg), &mut |p| {
+            if let Progress::Resuming { epochs, .. } = p {
+                resumed.push(epochs);
+            }
+        })
+        .unwrap();
+        (outcome, earlier_s, resumed)
+    }
+
+    #[test]
+    fn an_interrupted_run_of_the_same_configuration_resumes_and_another_starts_afresh() {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = tiny(dir.path());
+        let killed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            grasp_train::train_with(&cfg, &TrainOptions::default(), &mut KilledInEpochTwo)
+        }));
+        assert!(killed.is_err(), "the run was meant to stop in epoch 2");
+
+        let (outcome, earlier_s, resumed) = events(&cfg);
+        assert_eq!(resumed, [1], "resumed after the one finished epoch");
+        assert_eq!(outcome.epochs_completed, 2);
+        assert!(earlier_s > 0.0, "the first epoch's time is counted");
+        let log = grasp_train::log::read(&grasp_train::RunLayout::new(&cfg.runtime.out).log()).unwrap();
+        assert_eq!(log.iter().map(|r| r.epoch).collect::<Vec<_>>(), [1, 2]);
+
+        // Another configuration in the same folder: cleared and trained from the start.
+        let mut other = cfg.clone();
+        other.experiment.schedule.lr *= 0.5;
+        let (outcome, earlier_s, resumed) = events(&other);
+        assert!(resumed.is_empty() && earlier_s == 0.0);
+        assert_eq!(outcome.epochs_completed, 2);
+        let first = Checkpoint::open(&grasp_train::RunLayout::new(&other.runtime.out).last()).unwrap();
+        assert_eq!(first.meta.config.experiment.schedule.lr, other.experiment.schedule.lr);
+    }
 }

@@ -87,5 +87,8 @@ fn print_progress(p: Progress) {
             spec.seed
         ),
         Progress::Reusing { result } => eprintln!("  reusing {}", result.display()),
+        Progress::Resuming { checkpoint, epochs } => {
+            eprintln!("  resuming {} after {epochs} epochs", checkpoint.display())
+        }
     }
 }
