@@ -13,12 +13,14 @@ use std::path::Path;
 /// The three label modes, as configurations of the matrix.
 pub const LABEL_VARIANTS: [Variant; 3] = [Variant::Paper, Variant::BinaryLabels, Variant::Gauss2dLabels];
 
-/// The study's runs: every label mode, seed and size on the synthetic scenes.
+/// The study's runs: every label mode, seed and size on the synthetic scenes. Seed by seed, so
+/// that a study cut short (a 224 px run takes a quarter of an hour on 2 cores) has compared all
+/// three label modes on its first seeds.
 pub fn label_runs(budget: Budget, seeds: u64, sizes: &[usize], work: &Path) -> Vec<RunSpec> {
     let mut out = Vec::new();
     for &size in sizes {
-        for variant in LABEL_VARIANTS {
-            for seed in 0..seeds {
+        for seed in 0..seeds {
+            for variant in LABEL_VARIANTS {
                 let mut config = base_config(budget, DatasetKind::Synthetic, work, work, work);
                 variant.apply(&mut config);
                 config.experiment.crop.size_px = size;
