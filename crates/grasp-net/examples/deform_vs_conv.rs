@@ -1,8 +1,10 @@
 //! Deformable conv against `conv2d` of the same shape, forward and forward+backward, the two
-//! sides interleaved pass by pass (ABAB) so host noise hits both alike. Prints one JSON line per
-//! shape: median wall ms of each side, and the median and spread (min..max) of the per-pass ratio.
+//! sides interleaved pass by pass (ABBA: the order flips every round) so host noise hits both
+//! alike. Prints one JSON line per shape: median wall ms of each side, and the median and spread
+//! (min..max) of the per-pass ratio. THREADS (default 2) sets libtorch's intra-op threads; one
+//! thread gives tighter spreads on a shared machine.
 //!
-//! `cargo run --release -p grasp-net --example deform_vs_conv -- [ROUNDS]`
+//! `cargo run --release -p grasp-net --example deform_vs_conv -- [ROUNDS] [THREADS]`
 use grasp_net::deform::{deform_conv2d, ConvGeometry};
 use std::time::Instant;
 use tch::{Device, Kind, Tensor};
@@ -20,7 +22,8 @@ fn median(v: &mut [f64]) -> f64 {
 
 fn main() {
     let rounds: usize = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(10);
-    tch::set_num_threads(2);
+    let threads: i32 = std::env::args().nth(2).and_then(|a| a.parse().ok()).unwrap_or(2);
+    tch::set_num_threads(threads);
     let opts = (Kind::Float, Device::Cpu);
     // Inference at 224 (batch 1, S/4 = 56), training at 112 (batch 8, S/4 = 28) and at 224 (batch 4).
     for (n, s, train) in [(1, 56, false), (1, 56, true), (8, 28, true), (4, 56, true)] {
@@ -46,9 +49,14 @@ fn main() {
         deform();
         conv();
         let (mut a, mut c, mut r) = (vec![], vec![], vec![]);
-        for _ in 0..rounds {
-            let da = time_ms(&mut deform);
-            let dc = time_ms(&mut conv);
+        for round in 0..rounds {
+            let (da, dc) = if round % 2 == 0 {
+                let da = time_ms(&mut deform);
+                (da, time_ms(&mut conv))
+            } else {
+                let dc = time_ms(&mut conv);
+                (time_ms(&mut deform), dc)
+            };
             a.push(da);
             c.push(dc);
             r.push(da / dc);

@@ -2,6 +2,7 @@
 pub mod fixtures;
 mod layer;
 mod op;
+mod sample;
 
 pub use layer::{DeformConfig, DeformConv2d};
 pub use op::{deform_conv2d, ConvGeometry};

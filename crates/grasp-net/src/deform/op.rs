@@ -5,8 +5,9 @@
 //! per offset group and per kernel point `k` (row-major over the kernel), a `(dy, dx)` pair at
 //! channels `2k, 2k + 1`; a sample's value is the bilinear interpolation of its four neighbours,
 //! each neighbour outside the image counting as zero.
-use tch::{Kind, Tensor};
+use tch::{Device, Kind, Tensor};
 
+use super::sample::{columns, Dims};
 use crate::error::NetError;
 
 /// Stride, zero padding and dilation of a 2-D convolution, as `[rows, columns]`.
@@ -47,11 +48,6 @@ fn dims4(t: &Tensor, what: &str) -> Result<[i64; 4], NetError> {
         .map_err(|_| NetError::Shape(format!("{what} must have 4 dimensions, got shape {size:?}")))
 }
 
-/// `1 - t` (tch has no scalar-minus-tensor operator).
-fn one_minus(t: &Tensor) -> Tensor {
-    t.neg() + 1.0
-}
-
 /// Whether a 4-D tensor is stored channels-last (NHWC strides), so the output can keep that layout.
 pub(crate) fn is_channels_last(t: &Tensor) -> bool {
     let size = t.size();
@@ -85,6 +81,103 @@ pub fn deform_conv2d(
     mask: Option<&Tensor>,
     geometry: &ConvGeometry,
 ) -> Result<Tensor, NetError> {
+    deform_conv2d_chunked(input, offset, weight, bias, mask, geometry, None)
+}
+
+/// Columns over this size are computed in batch chunks of at most [`CHUNK_BYTES`]. glibc serves a
+/// block over 32 MiB (where its dynamic mmap threshold stops) with a fresh `mmap` on every call,
+/// so the 58 MB columns and their gradient at `[4, 128, 56, 56]` page-faulted on first touch every
+/// step (15-28k minor faults per forward+backward; 0-2.3k with chunks of one sample): chunks made
+/// it 10-17 % faster there. Below the threshold they gained nothing (`[8, 128, 28, 28]`, 29 MB of
+/// columns, was 3-6 % slower in 16 MB chunks). See docs/speed.md.
+const MMAP_MAX_BYTES: i64 = 32 << 20;
+const CHUNK_BYTES: i64 = 16 << 20;
+
+/// [`deform_conv2d`] over batch chunks whose columns stay under `chunk_bytes` (at least one
+/// sample per chunk); `None`: the sizes above.
+pub(crate) fn deform_conv2d_chunked(
+    input: &Tensor,
+    offset: &Tensor,
+    weight: &Tensor,
+    bias: Option<&Tensor>,
+    mask: Option<&Tensor>,
+    geometry: &ConvGeometry,
+    chunk_bytes: Option<i64>,
+) -> Result<Tensor, NetError> {
+    let d = check_shapes(input, offset, weight, bias, mask, geometry)?;
+    let n = input.size()[0];
+    let cout = weight.size()[0];
+    let pos_kind = if input.kind() == Kind::Double { Kind::Double } else { Kind::Float };
+    // [Cout, C, kh, kw] -> [K * C, Cout] (a transposed view): row k * C + c, as the columns.
+    let weight_2d = weight.permute([0, 2, 3, 1]).reshape([cout, d.k() * d.c]).tr();
+    let sample_bytes = d.ho * d.wo * d.k() * d.c * pos_kind.elt_size_in_bytes() as i64;
+    let chunk_bytes =
+        chunk_bytes.unwrap_or(if n * sample_bytes <= MMAP_MAX_BYTES { i64::MAX } else { CHUNK_BYTES });
+    let per = (chunk_bytes / sample_bytes.max(1)).max(1);
+    let out = if per >= n {
+        chunk_output(input, offset, mask, &weight_2d, bias, &d, geometry, pos_kind)?
+    } else {
+        // `split` is one autograd node: its backward concatenates the chunks' gradients once.
+        let inputs = input.split(per, 0);
+        let offsets = offset.split(per, 0);
+        let masks = mask.map(|m| m.split(per, 0));
+        let mut outs = Vec::with_capacity(inputs.len());
+        for (i, (x, o)) in inputs.iter().zip(&offsets).enumerate() {
+            let m = masks.as_ref().map(|m| &m[i]);
+            outs.push(chunk_output(x, o, m, &weight_2d, bias, &d, geometry, pos_kind)?);
+        }
+        Tensor::cat(&outs, 0)
+    };
+    // [N * L, Cout] is NHWC memory: a channels-last result for free; plain NCHW callers get NCHW.
+    let out = out.view([n, d.ho, d.wo, cout]).permute([0, 3, 1, 2]);
+    Ok(if is_channels_last(input) { out } else { out.contiguous() })
+}
+
+/// `[n * Ho * Wo, Cout]` of one batch chunk: its columns times the flattened weight, plus bias.
+fn chunk_output(
+    input: &Tensor,
+    offset: &Tensor,
+    mask: Option<&Tensor>,
+    weight_2d: &Tensor,
+    bias: Option<&Tensor>,
+    d: &Dims,
+    geometry: &ConvGeometry,
+    pos_kind: Kind,
+) -> Result<Tensor, NetError> {
+    let cols = columns(input, offset, mask, d, geometry, pos_kind)?.to_kind(input.kind());
+    // Results of ops track gradients only in grad mode (tch cannot ask for the mode directly).
+    let tracked = cols.requires_grad()
+        || weight_2d.requires_grad()
+        || bias.is_some_and(|b| b.view([-1]).requires_grad());
+    if !tracked && input.device() == Device::Cpu {
+        return Ok(matmul_as_conv(&cols, weight_2d, bias, input.size()[0], d));
+    }
+    Ok(match bias {
+        Some(b) => b.addmm(&cols, weight_2d),
+        None => cols.mm(weight_2d),
+    })
+}
+
+/// The columns' matmul as a 1x1 `conv2d` over the channels-last view `[n, K * C, Ho, Wo]`:
+/// oneDNN's kernel took 25 % less time than MKL's `mm` at these shapes (2 threads), forward only (its
+/// backward was slower than `mm`'s, so training keeps `mm`).
+fn matmul_as_conv(cols: &Tensor, weight_2d: &Tensor, bias: Option<&Tensor>, n: i64, d: &Dims) -> Tensor {
+    let kc = d.k() * d.c;
+    let cols = cols.view([n, d.ho, d.wo, kc]).permute([0, 3, 1, 2]);
+    let weight = weight_2d.tr().view([-1, kc, 1, 1]);
+    let out = cols.conv2d(&weight, bias, [1, 1], [0, 0], [1, 1], 1);
+    out.permute([0, 2, 3, 1]).reshape([n * d.ho * d.wo, -1])
+}
+
+/// Checks every shape against the input and weight; the sizes the op needs.
+fn check_shapes(
+    input: &Tensor,
+    offset: &Tensor,
+    weight: &Tensor,
+    bias: Option<&Tensor>,
+    mask: Option<&Tensor>,
+    geometry: &ConvGeometry,
+) -> Result<Dims, NetError> {
     let [n, c, h, w] = dims4(input, "input")?;
     let [cout, cin_w, kh, kw] = dims4(weight, "weight")?;
     if cin_w != c {
@@ -129,104 +222,62 @@ pub fn deform_conv2d(
             return Err(NetError::Shape(format!("bias shape {:?}, expected [{cout}]", b.size())));
         }
     }
-
-    let value_kind = input.kind();
-    let pos_kind = if value_kind == Kind::Double { Kind::Double } else { Kind::Float };
-    let device = input.device();
-    let opts = (pos_kind, device);
-    let [sh, sw] = geometry.stride;
-    let [ph, pw] = geometry.padding;
-    let [dh, dw] = geometry.dilation;
-
-    // Everything below is laid out [N, G, Ho, Wo, K] (kernel point last), so that the sampled
-    // values come out as [N, L, K * C] rows, ready for a single [N * L, K * C] x [K * C, Cout]
-    // matmul (im2col). An element-wise gather per corner and channel was 5x slower on the CPU.
-    let kernel_rows =
-        (Tensor::arange(kh, opts) * dh as f64).view([kh, 1]).expand([kh, kw], false).reshape([1, 1, k]);
-    let kernel_cols =
-        (Tensor::arange(kw, opts) * dw as f64).view([1, kw]).expand([kh, kw], false).reshape([1, 1, k]);
-    let out_rows = (Tensor::arange(ho, opts) * sh as f64 - ph as f64).view([ho, 1, 1]);
-    let out_cols = (Tensor::arange(wo, opts) * sw as f64 - pw as f64).view([1, wo, 1]);
-    let base_y = kernel_rows + out_rows; // [Ho, 1, K]: p0 + pn, rows
-    let base_x = kernel_cols + out_cols; // [1, Wo, K]: columns
-
-    let off = offset.to_kind(pos_kind).contiguous().view([n, groups, k, 2, ho, wo]);
-    let y = off.select(3, 0).permute([0, 1, 3, 4, 2]) + base_y; // [N, G, Ho, Wo, K]
-    let x = off.select(3, 1).permute([0, 1, 3, 4, 2]) + base_x;
-    let y0 = y.floor();
-    let x0 = x.floor();
-    let ly = &y - &y0;
-    let lx = &x - &x0;
-    let hy = one_minus(&ly);
-    let hx = one_minus(&lx);
-    let y1 = &y0 + 1.0;
-    let x1 = &x0 + 1.0;
-
-    let mask =
-        mask.map(|m| m.to_kind(pos_kind).contiguous().view([n, groups, k, ho, wo]).permute([0, 1, 3, 4, 2]));
-    let cg = c / groups;
-    let l = ho * wo;
-    // Four corners per sample, last dimension: (y0, x0), (y0, x1), (y1, x0), (y1, x1).
-    let ys = Tensor::stack(&[&y0, &y0, &y1, &y1], -1);
-    let xs = Tensor::stack(&[&x0, &x1, &x0, &x1], -1);
-    let bilinear = Tensor::stack(&[&hy * &hx, &hy * &lx, &ly * &hx, &ly * &lx], -1);
-    let inside = ys
-        .ge(0.0)
-        .logical_and(&ys.le((h - 1) as f64))
-        .logical_and(&xs.ge(0.0))
-        .logical_and(&xs.le((w - 1) as f64));
-    let mut corner_weights = bilinear * inside.to_kind(pos_kind);
-    if let Some(m) = &mask {
-        corner_weights *= m.unsqueeze(-1);
-    }
-    // The input as a table of [N * G * H * W] rows of C / G values (a free view of channels-last
-    // input); a sample is the weighted sum of its four corner rows: exactly an embedding bag of
-    // size 4 with per-sample weights, one fused pass (and its backward gives the input, weight
-    // and hence offset and mask gradients).
-    let table = input
-        .to_kind(pos_kind)
-        .permute([0, 2, 3, 1])
-        .reshape([n, h * w, groups, cg])
-        .permute([0, 2, 1, 3])
-        .reshape([-1, cg]);
-    let first_row =
-        (Tensor::arange(n * groups, (Kind::Int64, device)) * (h * w)).view([n, groups, 1, 1, 1, 1]);
-    // A NaN offset (a diverged network) would cast to index i64::MIN and abort the gather: it
-    // reads row 0 instead, with its NaN weight, so the output (and the loss) is NaN and training
-    // stops with its non-finite-loss error.
-    let clamp_index = |v: &Tensor, hi: i64| v.nan_to_num(0.0, None, None).clamp(0.0, (hi - 1) as f64);
-    let rows = ((clamp_index(&ys, h) * w as f64 + clamp_index(&xs, w)).to_kind(Kind::Int64) + first_row)
-        .reshape([-1]);
-    let bags = n * groups * l * k;
-    let bag_starts = Tensor::arange(bags, (Kind::Int64, device)) * 4;
-    let (cols, _, _, _) = Tensor::f_embedding_bag(
-        &table,
-        &rows,
-        &bag_starts,
-        false,
-        0, // sum
-        false,
-        Some(&corner_weights.reshape([-1])),
-        false,
-    )?;
-    let cols = cols.to_kind(value_kind).view([n, groups, l, k, cg]);
-    // [N, G, L, K, Cg] -> [N, L, K, G, Cg] -> [N, L, K * C]: column k * C + c, as the weight below.
-    let cols = cols.permute([0, 2, 3, 1, 4]).reshape([n, l, k * c]);
-    let weight_2d = weight.permute([0, 2, 3, 1]).reshape([cout, k * c]);
-    let out = cols.matmul(&weight_2d.tr());
-    let out = match bias {
-        Some(b) => out + b.view([1, 1, cout]),
-        None => out,
-    };
-    // [N, L, Cout] is NHWC memory: a channels-last result for free; plain NCHW callers get NCHW.
-    let out = out.view([n, ho, wo, cout]).permute([0, 3, 1, 2]);
-    let out = if is_channels_last(input) { out } else { out.contiguous() };
-    Ok(out)
+    Ok(Dims { c, h, w, kh, kw, ho, wo, groups })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn max_diff(a: &Tensor, b: &Tensor) -> f64 {
+        (a - b).abs().max().double_value(&[])
+    }
+
+    /// Fixed pseudo-random values (the global RNG is shared with tests running in parallel).
+    fn wavy(shape: &[i64], freq: f64, scale: f64) -> Tensor {
+        let numel: i64 = shape.iter().product();
+        (Tensor::arange(numel, (Kind::Double, tch::Device::Cpu)) * freq).sin().view(shape) * scale
+    }
+
+    /// Three samples, two offset groups, a mask: the output and every gradient of one run.
+    fn run(chunk_bytes: i64) -> Vec<Tensor> {
+        let leaf = |t: Tensor| t.set_requires_grad(true);
+        let x = leaf(wavy(&[3, 4, 6, 5], 0.37, 1.0));
+        let offset = leaf(wavy(&[3, 2 * 2 * 9, 6, 5], 1.31, 2.5));
+        let mask = leaf(wavy(&[3, 2 * 9, 6, 5], 0.73, 0.5) + 0.5);
+        let w = leaf(wavy(&[5, 4, 3, 3], 0.91, 1.0));
+        let b = leaf(wavy(&[5], 2.1, 1.0));
+        let g = ConvGeometry::square(1, 1, 1);
+        let y = deform_conv2d_chunked(&x, &offset, &w, Some(&b), Some(&mask), &g, Some(chunk_bytes)).unwrap();
+        (&y * y.sin()).sum(Kind::Double).backward();
+        vec![y.detach(), x.grad(), offset.grad(), mask.grad(), w.grad(), b.grad()]
+    }
+
+    #[test]
+    fn batch_chunks_give_the_same_output_and_gradients() {
+        let whole = run(i64::MAX);
+        for chunk_bytes in [1, 2 * 30 * 9 * 4 * 8] {
+            for (a, b) in whole.iter().zip(run(chunk_bytes)) {
+                assert!(max_diff(a, &b) < 1e-12, "chunk_bytes {chunk_bytes}");
+            }
+        }
+    }
+
+    /// Outside grad mode the matmul runs as a 1x1 conv: the same values as the tracked `mm`.
+    #[test]
+    fn untracked_forward_matches_the_tracked_one() {
+        let opts = (Kind::Float, tch::Device::Cpu);
+        let x = Tensor::randn([2, 6, 7, 7], opts);
+        let offset = Tensor::randn([2, 18, 7, 7], opts);
+        let w = Tensor::randn([4, 6, 3, 3], opts).set_requires_grad(true);
+        let b = Tensor::randn([4], opts).set_requires_grad(true);
+        let g = ConvGeometry::square(1, 1, 1);
+        let tracked = deform_conv2d(&x, &offset, &w, Some(&b), None, &g).unwrap();
+        let plain = tch::no_grad(|| deform_conv2d(&x, &offset, &w, Some(&b), None, &g).unwrap());
+        assert!(tracked.requires_grad() && !plain.requires_grad());
+        assert!(max_diff(&tracked.detach(), &plain) < 1e-4);
+        assert_eq!(plain.size(), [2, 4, 7, 7]);
+    }
 
     /// Issue 14, case 4: NaN and infinite offsets gave "Index 0 of input takes value
     /// -9223372036854775808" from inside libtorch.
