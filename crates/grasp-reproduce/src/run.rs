@@ -93,8 +93,20 @@ impl Request {
             None => spec.dataset.name().to_string(),
         };
         cfg.runtime.out =
-            self.work.join(dataset).join(spec.variant.name()).join(format!("seed{}", spec.seed));
+            self.runs_root().join(dataset).join(spec.variant.name()).join(format!("seed{}", spec.seed));
         cfg
+    }
+
+    /// Where this request's runs live under `work`: the quick budget on the CPU at the top (the
+    /// layout of every run so far), any other budget or device in a folder of its own (e.g.
+    /// `full-cuda`), so that a `--budget full --device cuda` reproduction never clears the CPU's
+    /// runs of the same configuration names.
+    fn runs_root(&self) -> PathBuf {
+        if self.budget == Budget::Quick && self.device == DeviceKind::Cpu {
+            return self.work.clone();
+        }
+        let device: String = self.device.to_string().chars().filter(char::is_ascii_alphanumeric).collect();
+        self.work.join(format!("{}-{device}", self.budget.name()))
     }
 }
 
@@ -262,6 +274,45 @@ fn read_result(path: &Path) -> Option<RunResult> {
 mod tests {
     use super::*;
     use grasp_train::{BatchProgress, DatasetKind, SynthSpec, TrainObserver};
+
+    fn request(budget: Budget, device: DeviceKind) -> Request {
+        Request {
+            budget,
+            device,
+            out: "docs/results".into(),
+            work: "runs/reproduce".into(),
+            seeds: 3,
+            cornell: "/data/cornell".into(),
+            jacquard: "/data/jacquard".into(),
+            datasets: Vec::new(),
+            variants: Vec::new(),
+            threads: None,
+            label_sizes: vec![224],
+            command: String::new(),
+        }
+    }
+
+    #[test]
+    fn each_budget_and_device_keeps_its_runs_in_its_own_folder() {
+        let folders = |b, d| -> Vec<PathBuf> {
+            let req = request(b, d);
+            req.specs().unwrap().iter().map(|s| req.config(s).runtime.out).collect()
+        };
+        let quick_cpu = folders(Budget::Quick, DeviceKind::Cpu);
+        // The layout of the runs made so far, so that they are found again.
+        assert!(quick_cpu.contains(&PathBuf::from("runs/reproduce/synthetic/paper/seed0")));
+        assert!(quick_cpu.contains(&PathBuf::from("runs/reproduce/synthetic-224px/gauss2d-labels/seed2")));
+        let others = [
+            (Budget::Full, DeviceKind::Cuda(0), "runs/reproduce/full-cuda/cornell/paper/seed1"),
+            (Budget::Quick, DeviceKind::Cuda(1), "runs/reproduce/quick-cuda1/cornell/paper/seed1"),
+            (Budget::Full, DeviceKind::Cpu, "runs/reproduce/full-cpu/cornell/paper/seed1"),
+        ];
+        for (b, d, example) in others {
+            let f = folders(b, d);
+            assert!(f.contains(&PathBuf::from(example)), "{b:?} {d}: {:?}", &f[..3]);
+            assert!(f.iter().all(|p| !quick_cpu.contains(p)), "{b:?} {d} shares a folder with quick cpu");
+        }
+    }
 
     fn tiny(dir: &Path) -> TrainConfig {
         let mut c = TrainConfig::quick(DatasetKind::Synthetic);

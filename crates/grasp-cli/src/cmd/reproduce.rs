@@ -2,8 +2,9 @@
 //! and epochs on the synthetic benchmark and the real Cornell and Jacquard samples, evaluates every
 //! model on the same held-apart images, and writes `docs/results/README.md` with tables and plots.
 //!
-//! Runs are kept under `--work`; a run whose `result.json` matches its configuration is not trained
-//! again, so an interrupted reproduction continues where it stopped. The work is
+//! Runs are kept under `--work` (another budget or device than the quick budget on the CPU in a
+//! folder of its own, such as `full-cuda`); a run whose `result.json` matches its configuration is
+//! not trained again, and an interrupted one resumes, so a reproduction continues where it stopped. The work is
 //! `grasp-reproduce`'s; this module parses the arguments and prints the progress.
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use grasp_reproduce::{Budget, Progress, Request};
