@@ -56,6 +56,32 @@ fn utc_now() -> String {
     format!("{y:04}-{m:02}-{d:02} {:02}:{:02} UTC", rem / 3600, rem % 3600 / 60)
 }
 
+/// The runs trained on another device than this invocation's (merged from that device's
+/// folder), one list per device; `None` when every run is this device's.
+pub(crate) fn merged_runs(results: &[RunResult], device: DeviceKind) -> Option<String> {
+    let mut by_device: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for r in results {
+        let Some(theirs) = r.config().map(|c| c.runtime.device).filter(|d| *d != device) else { continue };
+        let size = r.size_px.map_or(String::new(), |px| format!(" at {px} px"));
+        by_device.entry(theirs.to_string()).or_default().push(format!(
+            "{}{size} `{}` seed {}",
+            r.dataset,
+            r.variant.name(),
+            r.seed
+        ));
+    }
+    (!by_device.is_empty()).then(|| {
+        let lists: Vec<String> = by_device
+            .iter()
+            .map(|(d, runs)| format!("on {d} ({} runs): {}", runs.len(), runs.join(", ")))
+            .collect();
+        format!(
+            "- runs merged from another device (the same experiment, trained there): {}",
+            lists.join("; ")
+        )
+    })
+}
+
 pub(crate) fn on_dataset(results: &[RunResult], d: DatasetKind) -> Vec<&RunResult> {
     results.iter().filter(|r| r.dataset == d).collect()
 }
@@ -281,6 +307,9 @@ pub fn write(
         tch::get_num_threads(),
         ctx.device
     );
+    if let Some(line) = merged_runs(results, ctx.device) {
+        let _ = writeln!(out, "{line}");
+    }
     let _ = writeln!(
         out,
         "- wall time of this invocation: {:.1} min (runs reused from an earlier invocation take no time); training and evaluating the {} runs took {:.1} min in all",

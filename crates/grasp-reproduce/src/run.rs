@@ -88,13 +88,27 @@ impl Request {
         let mut cfg = spec.config.clone();
         cfg.runtime.device = self.device;
         cfg.runtime.threads = self.threads;
-        let dataset = match spec.size_px {
-            Some(px) => format!("{}-{px}px", spec.dataset.name()),
-            None => spec.dataset.name().to_string(),
-        };
-        cfg.runtime.out =
-            self.runs_root().join(dataset).join(spec.variant.name()).join(format!("seed{}", spec.seed));
+        cfg.runtime.out = self.runs_root().join(run_dir(spec));
         cfg
+    }
+
+    /// The `result.json` files where runs of this budget on other devices would be, for `spec`:
+    /// a finished run of the same experiment is merged into the report instead of being trained
+    /// again (the report marks its device).
+    fn elsewhere(&self, spec: &RunSpec) -> Vec<PathBuf> {
+        let own = self.runs_root();
+        let mut roots = Vec::new();
+        if self.budget == Budget::Quick {
+            roots.push(self.work.clone());
+        }
+        let prefix = format!("{}-", self.budget.name());
+        if let Ok(dir) = std::fs::read_dir(&self.work) {
+            let mut names: Vec<String> =
+                dir.flatten().filter_map(|e| e.file_name().into_string().ok()).collect();
+            names.sort();
+            roots.extend(names.iter().filter(|n| n.starts_with(&prefix)).map(|n| self.work.join(n)));
+        }
+        roots.into_iter().filter(|r| *r != own).map(|r| r.join(run_dir(spec)).join("result.json")).collect()
     }
 
     /// Where this request's runs live under `work`: the quick budget on the CPU at the top (the
@@ -110,6 +124,15 @@ impl Request {
     }
 }
 
+/// A run's folder under its request's runs root: data set (and input size), configuration, seed.
+fn run_dir(spec: &RunSpec) -> PathBuf {
+    let dataset = match spec.size_px {
+        Some(px) => format!("{}-{px}px", spec.dataset.name()),
+        None => spec.dataset.name().to_string(),
+    };
+    PathBuf::from(dataset).join(spec.variant.name()).join(format!("seed{}", spec.seed))
+}
+
 /// What a reproduction is doing, for the caller to show.
 #[derive(Debug)]
 pub enum Progress<'a> {
@@ -117,6 +140,8 @@ pub enum Progress<'a> {
     Run { index: usize, total: usize, spec: &'a RunSpec, elapsed_s: f64 },
     /// The run's earlier `result.json` has its configuration: it is not trained again.
     Reusing { result: &'a Path },
+    /// A finished run of the same experiment on another device is merged instead of training.
+    Merging { result: &'a Path, device: DeviceKind },
     /// An interrupted run of this configuration continues from its `last` checkpoint, after
     /// `epochs` finished epochs.
     Resuming { checkpoint: &'a Path, epochs: usize },
@@ -137,7 +162,15 @@ pub fn reproduce(req: &Request, progress: &mut dyn FnMut(Progress)) -> Result<Pa
         let cfg = req.config(spec);
         let elapsed_s = started.elapsed().as_secs_f64();
         progress(Progress::Run { index: i + 1, total: specs.len(), spec, elapsed_s });
-        results.push(run_one(spec, &cfg, progress)?);
+        // This request's own finished run first, then one of another device, else train it.
+        let done = match reused(&cfg, progress)? {
+            Some(done) => Some(done),
+            None => merge_from(&req.elsewhere(spec), &cfg, progress),
+        };
+        results.push(match done {
+            Some(done) => done,
+            None => run_one(spec, &cfg, progress)?,
+        });
     }
     let ctx = report::Context {
         command: req.command.clone(),
@@ -151,7 +184,44 @@ pub fn reproduce(req: &Request, progress: &mut dyn FnMut(Progress)) -> Result<Pa
     report::write(&req.out, &main, &study, &ctx)
 }
 
-/// Trains and evaluates one run, or reads the result of an earlier identical run.
+/// The first of `candidates` that finished the experiment of `cfg` on another device (its best
+/// guess already made): reused as it is, its own configuration (device, precision) kept.
+fn merge_from(
+    candidates: &[PathBuf],
+    cfg: &TrainConfig,
+    progress: &mut dyn FnMut(Progress),
+) -> Option<RunResult> {
+    candidates.iter().find_map(|path| {
+        let done = read_result(path)?;
+        let theirs = done.config()?;
+        let same = theirs.experiment == cfg.experiment && theirs.runtime.device != cfg.runtime.device;
+        (same && done.best_guess.is_some()).then(|| {
+            progress(Progress::Merging { result: path, device: theirs.runtime.device });
+            done
+        })
+    })
+}
+
+/// The result of an earlier identical run in the run's own folder (its best guess made if an
+/// older version did not).
+fn reused(
+    cfg: &TrainConfig,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Option<RunResult>, ReproduceError> {
+    let result_path = cfg.runtime.out.join("result.json");
+    let Some(mut done) = read_result(&result_path) else { return Ok(None) };
+    if done.fingerprint != matrix::fingerprint(cfg) {
+        return Ok(None);
+    }
+    progress(Progress::Reusing { result: &result_path });
+    if done.best_guess.is_none() {
+        done.best_guess = Some(best_guess(cfg, &done.eval)?);
+        write_atomic(&result_path, &to_json(&result_path, &done)?)?;
+    }
+    Ok(Some(done))
+}
+
+/// Trains and evaluates one run (resuming an interrupted one).
 fn run_one(
     spec: &RunSpec,
     cfg: &TrainConfig,
@@ -159,16 +229,6 @@ fn run_one(
 ) -> Result<RunResult, ReproduceError> {
     let result_path = cfg.runtime.out.join("result.json");
     let fingerprint = matrix::fingerprint(cfg);
-    if let Some(mut done) = read_result(&result_path) {
-        if done.fingerprint == fingerprint {
-            progress(Progress::Reusing { result: &result_path });
-            if done.best_guess.is_none() {
-                done.best_guess = Some(best_guess(cfg, &done.eval)?);
-                write_atomic(&result_path, &to_json(&result_path, &done)?)?;
-            }
-            return Ok(done);
-        }
-    }
     let (outcome, earlier_s) = train_or_resume(cfg, &fingerprint, progress)?;
     let eval =
         outcome.test.clone().ok_or_else(|| ReproduceError::NoTestEvaluation(cfg.runtime.out.clone()))?;
@@ -271,111 +331,4 @@ fn read_result(path: &Path) -> Option<RunResult> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use grasp_train::{BatchProgress, DatasetKind, SynthSpec, TrainObserver};
-
-    fn request(budget: Budget, device: DeviceKind) -> Request {
-        Request {
-            budget,
-            device,
-            out: "docs/results".into(),
-            work: "runs/reproduce".into(),
-            seeds: 3,
-            cornell: "/data/cornell".into(),
-            jacquard: "/data/jacquard".into(),
-            datasets: Vec::new(),
-            variants: Vec::new(),
-            threads: None,
-            label_sizes: vec![224],
-            command: String::new(),
-        }
-    }
-
-    #[test]
-    fn each_budget_and_device_keeps_its_runs_in_its_own_folder() {
-        let folders = |b, d| -> Vec<PathBuf> {
-            let req = request(b, d);
-            req.specs().unwrap().iter().map(|s| req.config(s).runtime.out).collect()
-        };
-        let quick_cpu = folders(Budget::Quick, DeviceKind::Cpu);
-        // The layout of the runs made so far, so that they are found again.
-        assert!(quick_cpu.contains(&PathBuf::from("runs/reproduce/synthetic/paper/seed0")));
-        assert!(quick_cpu.contains(&PathBuf::from("runs/reproduce/synthetic-224px/gauss2d-labels/seed2")));
-        let others = [
-            (Budget::Full, DeviceKind::Cuda(0), "runs/reproduce/full-cuda/cornell/paper/seed1"),
-            (Budget::Quick, DeviceKind::Cuda(1), "runs/reproduce/quick-cuda1/cornell/paper/seed1"),
-            (Budget::Full, DeviceKind::Cpu, "runs/reproduce/full-cpu/cornell/paper/seed1"),
-        ];
-        for (b, d, example) in others {
-            let f = folders(b, d);
-            assert!(f.contains(&PathBuf::from(example)), "{b:?} {d}: {:?}", &f[..3]);
-            assert!(f.iter().all(|p| !quick_cpu.contains(p)), "{b:?} {d} shares a folder with quick cpu");
-        }
-    }
-
-    fn tiny(dir: &Path) -> TrainConfig {
-        let mut c = TrainConfig::quick(DatasetKind::Synthetic);
-        c.runtime.out = dir.join("run");
-        c.runtime.precision = Precision::Fp32;
-        c.runtime.workers = 1;
-        c.runtime.final_eval = false;
-        let e = &mut c.experiment;
-        e.data.path = Some(dir.join("data"));
-        e.data.synth = SynthSpec { count: 8, seed: 7, image_width_px: 320, objects: (1, 1) };
-        e.crop.size_px = 32;
-        e.crop.window_px = Some(160.0);
-        e.net.base_channels = 8;
-        e.schedule.batch = 4;
-        e.schedule.epochs = 2;
-        e.schedule.max_batches_per_epoch = Some(1);
-        c
-    }
-
-    /// Stands for a killed session: the run stops in its second epoch, after `last` of the first.
-    struct KilledInEpochTwo;
-    impl TrainObserver for KilledInEpochTwo {
-        fn on_batch(&mut self, p: &BatchProgress) {
-            if p.epoch == 2 {
-                std::panic::panic_any("killed".to_string());
-            }
-        }
-    }
-
-    fn events(cfg: &TrainConfig) -> (TrainOutcome, f64, Vec<usize>) {
-        let mut resumed = Vec::new();
-        let (outcome, earlier_s) = train_or_resume(cfg, &matrix::fingerprint(cfg), &mut |p| {
-            if let Progress::Resuming { epochs, .. } = p {
-                resumed.push(epochs);
-            }
-        })
-        .unwrap();
-        (outcome, earlier_s, resumed)
-    }
-
-    #[test]
-    fn an_interrupted_run_of_the_same_configuration_resumes_and_another_starts_afresh() {
-        let dir = tempfile::tempdir().unwrap();
-        let cfg = tiny(dir.path());
-        let killed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            grasp_train::train_with(&cfg, &TrainOptions::default(), &mut KilledInEpochTwo)
-        }));
-        assert!(killed.is_err(), "the run was meant to stop in epoch 2");
-
-        let (outcome, earlier_s, resumed) = events(&cfg);
-        assert_eq!(resumed, [1], "resumed after the one finished epoch");
-        assert_eq!(outcome.epochs_completed, 2);
-        assert!(earlier_s > 0.0, "the first epoch's time is counted");
-        let log = grasp_train::log::read(&grasp_train::RunLayout::new(&cfg.runtime.out).log()).unwrap();
-        assert_eq!(log.iter().map(|r| r.epoch).collect::<Vec<_>>(), [1, 2]);
-
-        // Another configuration in the same folder: cleared and trained from the start.
-        let mut other = cfg.clone();
-        other.experiment.schedule.lr *= 0.5;
-        let (outcome, earlier_s, resumed) = events(&other);
-        assert!(resumed.is_empty() && earlier_s == 0.0);
-        assert_eq!(outcome.epochs_completed, 2);
-        let first = Checkpoint::open(&grasp_train::RunLayout::new(&other.runtime.out).last()).unwrap();
-        assert_eq!(first.meta.config.experiment.schedule.lr, other.experiment.schedule.lr);
-    }
-}
+mod tests;

@@ -88,6 +88,9 @@ fn print_progress(p: Progress) {
             spec.seed
         ),
         Progress::Reusing { result } => eprintln!("  reusing {}", result.display()),
+        Progress::Merging { result, device } => {
+            eprintln!("  merging {} (trained on {device})", result.display())
+        }
         Progress::Resuming { checkpoint, epochs } => {
             eprintln!("  resuming {} after {epochs} epochs", checkpoint.display())
         }

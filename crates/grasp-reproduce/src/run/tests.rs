@@ -1,0 +1,170 @@
+//! Where runs live, resuming, and merging runs of another device.
+use super::*;
+use grasp_train::{BatchProgress, DatasetKind, SynthSpec, TrainObserver};
+
+fn request(budget: Budget, device: DeviceKind) -> Request {
+    Request {
+        budget,
+        device,
+        out: "docs/results".into(),
+        work: "runs/reproduce".into(),
+        seeds: 3,
+        cornell: "/data/cornell".into(),
+        jacquard: "/data/jacquard".into(),
+        datasets: Vec::new(),
+        variants: Vec::new(),
+        threads: None,
+        label_sizes: vec![224],
+        command: String::new(),
+    }
+}
+
+#[test]
+fn each_budget_and_device_keeps_its_runs_in_its_own_folder() {
+    let folders = |b, d| -> Vec<PathBuf> {
+        let req = request(b, d);
+        req.specs().unwrap().iter().map(|s| req.config(s).runtime.out).collect()
+    };
+    let quick_cpu = folders(Budget::Quick, DeviceKind::Cpu);
+    // The layout of the runs made so far, so that they are found again.
+    assert!(quick_cpu.contains(&PathBuf::from("runs/reproduce/synthetic/paper/seed0")));
+    assert!(quick_cpu.contains(&PathBuf::from("runs/reproduce/synthetic-224px/gauss2d-labels/seed2")));
+    let others = [
+        (Budget::Full, DeviceKind::Cuda(0), "runs/reproduce/full-cuda/cornell/paper/seed1"),
+        (Budget::Quick, DeviceKind::Cuda(1), "runs/reproduce/quick-cuda1/cornell/paper/seed1"),
+        (Budget::Full, DeviceKind::Cpu, "runs/reproduce/full-cpu/cornell/paper/seed1"),
+    ];
+    for (b, d, example) in others {
+        let f = folders(b, d);
+        assert!(f.contains(&PathBuf::from(example)), "{b:?} {d}: {:?}", &f[..3]);
+        assert!(f.iter().all(|p| !quick_cpu.contains(p)), "{b:?} {d} shares a folder with quick cpu");
+    }
+}
+
+fn tiny(dir: &Path) -> TrainConfig {
+    let mut c = TrainConfig::quick(DatasetKind::Synthetic);
+    c.runtime.out = dir.join("run");
+    c.runtime.precision = Precision::Fp32;
+    c.runtime.workers = 1;
+    c.runtime.final_eval = false;
+    let e = &mut c.experiment;
+    e.data.path = Some(dir.join("data"));
+    e.data.synth = SynthSpec { count: 8, seed: 7, image_width_px: 320, objects: (1, 1) };
+    e.crop.size_px = 32;
+    e.crop.window_px = Some(160.0);
+    e.net.base_channels = 8;
+    e.schedule.batch = 4;
+    e.schedule.epochs = 2;
+    e.schedule.max_batches_per_epoch = Some(1);
+    c
+}
+
+/// Stands for a killed session: the run stops in its second epoch, after `last` of the first.
+struct KilledInEpochTwo;
+impl TrainObserver for KilledInEpochTwo {
+    fn on_batch(&mut self, p: &BatchProgress) {
+        if p.epoch == 2 {
+            std::panic::panic_any("killed".to_string());
+        }
+    }
+}
+
+fn events(cfg: &TrainConfig) -> (TrainOutcome, f64, Vec<usize>) {
+    let mut resumed = Vec::new();
+    let (outcome, earlier_s) = train_or_resume(cfg, &matrix::fingerprint(cfg), &mut |p| {
+        if let Progress::Resuming { epochs, .. } = p {
+            resumed.push(epochs);
+        }
+    })
+    .unwrap();
+    (outcome, earlier_s, resumed)
+}
+
+#[test]
+fn an_interrupted_run_of_the_same_configuration_resumes_and_another_starts_afresh() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = tiny(dir.path());
+    let killed = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        grasp_train::train_with(&cfg, &TrainOptions::default(), &mut KilledInEpochTwo)
+    }));
+    assert!(killed.is_err(), "the run was meant to stop in epoch 2");
+
+    let (outcome, earlier_s, resumed) = events(&cfg);
+    assert_eq!(resumed, [1], "resumed after the one finished epoch");
+    assert_eq!(outcome.epochs_completed, 2);
+    assert!(earlier_s > 0.0, "the first epoch's time is counted");
+    let log = grasp_train::log::read(&grasp_train::RunLayout::new(&cfg.runtime.out).log()).unwrap();
+    assert_eq!(log.iter().map(|r| r.epoch).collect::<Vec<_>>(), [1, 2]);
+
+    // Another configuration in the same folder: cleared and trained from the start.
+    let mut other = cfg.clone();
+    other.experiment.schedule.lr *= 0.5;
+    let (outcome, earlier_s, resumed) = events(&other);
+    assert!(resumed.is_empty() && earlier_s == 0.0);
+    assert_eq!(outcome.epochs_completed, 2);
+    let first = Checkpoint::open(&grasp_train::RunLayout::new(&other.runtime.out).last()).unwrap();
+    assert_eq!(first.meta.config.experiment.schedule.lr, other.experiment.schedule.lr);
+}
+
+/// A finished run with its configuration as if trained on `device`: the same result file, its
+/// fingerprint rewritten (nothing here can train on CUDA).
+fn as_if_trained_on(done: &RunResult, device: DeviceKind) -> RunResult {
+    let mut cfg = done.config().unwrap();
+    cfg.runtime.device = device;
+    RunResult { fingerprint: matrix::fingerprint(&cfg), ..done.clone() }
+}
+
+#[test]
+fn a_finished_run_of_the_same_experiment_on_another_device_is_merged_and_marked() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = tiny(dir.path());
+    cfg.runtime.final_eval = true;
+    let spec = RunSpec {
+        dataset: DatasetKind::Synthetic,
+        variant: matrix::Variant::Paper,
+        seed: 0,
+        config: cfg.clone(),
+        size_px: None,
+    };
+    let done = run_one(&spec, &cfg, &mut |_| {}).unwrap();
+    let gpu = as_if_trained_on(&done, DeviceKind::Cuda(0));
+    let path = dir.path().join("full-cuda").join("result.json");
+    write_atomic(&path, &to_json(&path, &gpu).unwrap()).unwrap();
+
+    let mut merged_from = Vec::new();
+    let got = merge_from(std::slice::from_ref(&path), &cfg, &mut |p| {
+        if let Progress::Merging { device, .. } = p {
+            merged_from.push(device);
+        }
+    });
+    assert_eq!(got.map(|r| r.fingerprint), Some(gpu.fingerprint.clone()));
+    assert_eq!(merged_from, [DeviceKind::Cuda(0)]);
+    // Another experiment is not merged, nor a run of this very device (that one is `reused`).
+    let mut other = cfg.clone();
+    other.experiment.schedule.lr *= 2.0;
+    assert!(merge_from(std::slice::from_ref(&path), &other, &mut |_| {}).is_none());
+    let cpu_path = dir.path().join("run").join("result.json");
+    assert!(merge_from(&[cpu_path], &cfg, &mut |_| {}).is_none());
+
+    // The report names the merged run and its device, and says nothing when none is merged.
+    let line = report::merged_runs(&[done.clone(), gpu], DeviceKind::Cpu).unwrap();
+    assert!(line.contains("on cuda (1 runs): synthetic `paper` seed 0"), "{line}");
+    assert_eq!(report::merged_runs(&[done], DeviceKind::Cpu), None);
+}
+
+#[test]
+fn the_other_devices_of_the_same_budget_are_looked_in_and_nothing_else() {
+    let work = tempfile::tempdir().unwrap();
+    for d in ["quick-cuda", "full-cuda", "data", "synthetic"] {
+        std::fs::create_dir_all(work.path().join(d)).unwrap();
+    }
+    let mut req = request(Budget::Quick, DeviceKind::Cpu);
+    req.work = work.path().to_path_buf();
+    let spec = &req.specs().unwrap()[0];
+    let tail = run_dir(spec).join("result.json");
+    assert_eq!(req.elsewhere(spec), [work.path().join("quick-cuda").join(&tail)]);
+    req.device = DeviceKind::Cuda(0);
+    assert_eq!(req.elsewhere(spec), [work.path().join(&tail)], "the CPU's runs, not its own");
+    req.budget = Budget::Full;
+    assert!(req.elsewhere(spec).is_empty(), "{:?}", req.elsewhere(spec));
+}
