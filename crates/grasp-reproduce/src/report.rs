@@ -22,14 +22,32 @@ pub(crate) fn pct(s: Option<Spread>) -> String {
     s.map_or("–".into(), |s| format!("{:.1} ± {:.1}", 100.0 * s.mean, 100.0 * s.std))
 }
 
-fn git_describe() -> String {
-    std::process::Command::new("git")
-        .args(["describe", "--always", "--dirty", "--tags"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-        .unwrap_or_else(grasp_train::checkpoint::code_version)
+/// The code the report was made with: the commit, and `-dirty` when a tracked file outside the
+/// report's own folder `dir` differs from it (the report's plots and JSON are rewritten before
+/// this is asked, so they would always make it dirty).
+fn code_version(dir: &Path) -> String {
+    code_version_in(Path::new("."), dir)
+}
+
+/// [`code_version`] of the repository at `cwd` (`dir` relative to it).
+fn code_version_in(cwd: &Path, dir: &Path) -> String {
+    let git = |args: &[&str]| {
+        std::process::Command::new("git")
+            .current_dir(cwd)
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    let Some(head) = git(&["rev-parse", "--short", "HEAD"]) else {
+        return grasp_train::checkpoint::code_version();
+    };
+    let exclude = format!(":(exclude){}", dir.display());
+    match git(&["status", "--porcelain", "--untracked-files=no", "--", ".", &exclude]) {
+        Some(changes) if changes.is_empty() => head,
+        _ => format!("{head}-dirty"),
+    }
 }
 
 fn cpu_model() -> String {
@@ -299,7 +317,7 @@ pub fn write(
         writeln!(out, "This page is the output of `grasp reproduce`; nothing in it was edited by hand.\n");
     let _ = writeln!(out, "- command: `{}`", ctx.command);
     let _ = writeln!(out, "- date: {}", utc_now());
-    let _ = writeln!(out, "- code version: `{}`", git_describe());
+    let _ = writeln!(out, "- code version: `{}`", code_version(dir));
     let _ = writeln!(
         out,
         "- machine: {}, libtorch threads {}, device {}",
@@ -377,5 +395,27 @@ mod tests {
         assert!((2024..2100).contains(&year), "{s}");
         assert_eq!(&s[4..5], "-");
         assert!(s.ends_with("UTC"));
+    }
+
+    #[test]
+    fn the_code_version_is_dirty_for_changed_code_but_not_for_the_report_itself() {
+        let repo = tempfile::tempdir().unwrap();
+        let git = |args: &[&str]| {
+            let ok = std::process::Command::new("git").current_dir(repo.path()).args(args).status().unwrap();
+            assert!(ok.success(), "git {args:?}");
+        };
+        std::fs::create_dir(repo.path().join("results")).unwrap();
+        std::fs::write(repo.path().join("code.rs"), "fn a() {}").unwrap();
+        std::fs::write(repo.path().join("results/README.md"), "old").unwrap();
+        git(&["init", "-q"]);
+        git(&["add", "."]);
+        git(&["-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "x"]);
+        let (cwd, dir) = (repo.path(), Path::new("results"));
+        let head = code_version_in(cwd, dir);
+        assert!(!head.is_empty() && !head.ends_with("-dirty"), "{head}");
+        std::fs::write(repo.path().join("results/README.md"), "new").unwrap();
+        assert_eq!(code_version_in(cwd, dir), head, "the report's own folder is not the code");
+        std::fs::write(repo.path().join("code.rs"), "fn b() {}").unwrap();
+        assert_eq!(code_version_in(cwd, dir), format!("{head}-dirty"));
     }
 }
