@@ -1,17 +1,30 @@
 //! The label claim at other input sizes (issue 18, item 4): the paper net with ggt, binary and
 //! 2-D Gaussian labels on the synthetic scenes at each size of `--label-sizes` (the paper's is
-//! 224 px), the same seeds, data and schedule as the main matrix's synthetic runs but for the
-//! input size, and whether the ranking of the three changes with the size. The main matrix's own
-//! synthetic runs are the first size of the comparison.
-use crate::matrix::{base_config, Budget, RunResult, RunSpec, Variant};
+//! 224 px), the same seeds, data and schedule at every size, and whether the ranking of the three
+//! changes with the size. The quick study trains on [`LABEL_STUDY_SYNTH_TRAIN`] scenes (the main
+//! matrix's until it moved to 480), so that its 224 px runs stay valid; otherwise its runs are the
+//! main matrix's synthetic ones at another size.
+use crate::matrix::{
+    base_config, synthetic_data, Budget, RunResult, RunSpec, Variant, LABEL_STUDY_SYNTH_TRAIN,
+};
 use crate::report::pct;
 use crate::stats::{self, compare, Decoder, Verdict};
 use grasp_train::DatasetKind;
+use grasp_train::TrainConfig;
 use std::fmt::Write as _;
 use std::path::Path;
 
 /// The three label modes, as configurations of the matrix.
 pub const LABEL_VARIANTS: [Variant; 3] = [Variant::Paper, Variant::BinaryLabels, Variant::Gauss2dLabels];
+
+/// The configuration every run of the study starts from (before its label mode, size and seed).
+pub fn study_base(budget: Budget, work: &Path) -> TrainConfig {
+    let mut c = base_config(budget, DatasetKind::Synthetic, work, work, work);
+    if budget == Budget::Quick {
+        synthetic_data(&mut c.experiment.data, LABEL_STUDY_SYNTH_TRAIN, work);
+    }
+    c
+}
 
 /// The study's runs: every label mode, seed and size on the synthetic scenes. Seed by seed, so
 /// that a study cut short (a 224 px run takes a quarter of an hour on 2 cores) has compared all
@@ -21,7 +34,7 @@ pub fn label_runs(budget: Budget, seeds: u64, sizes: &[usize], work: &Path) -> V
     for &size in sizes {
         for seed in 0..seeds {
             for variant in LABEL_VARIANTS {
-                let mut config = base_config(budget, DatasetKind::Synthetic, work, work, work);
+                let mut config = study_base(budget, work);
                 variant.apply(&mut config);
                 config.experiment.crop.size_px = size;
                 config.experiment.seed = seed;
@@ -36,11 +49,6 @@ pub fn label_runs(budget: Budget, seeds: u64, sizes: &[usize], work: &Path) -> V
         }
     }
     out
-}
-
-/// The input size of a run (from its configuration, for the main matrix's runs).
-fn size_of(r: &RunResult) -> Option<usize> {
-    r.size_px.or_else(|| r.config().map(|c| c.experiment.crop.size_px))
 }
 
 /// The label modes at one size ranked by success at J > 0.25 (decoder of training), best first,
@@ -61,33 +69,22 @@ fn ranking(at: &[RunResult]) -> Option<(Vec<Variant>, String)> {
 }
 
 /// The report's section: per size the three label modes and their ranking, then whether it
-/// changes. `main` is the main matrix's results, `study` the study's.
-pub(crate) fn section(out: &mut String, main: &[RunResult], study: &[RunResult]) {
+/// changes (`study`: the study's results).
+pub(crate) fn section(out: &mut String, study: &[RunResult]) {
     let _ = writeln!(out, "## The label claim at other input sizes\n");
     if study.is_empty() {
-        let _ = writeln!(out, "Not run in this invocation: `--label-sizes 112,224` trains the paper net with each label mode on the synthetic scenes at those sizes (9 runs a size; 224 px is about 4x the time of 112 px).\n");
+        let _ = writeln!(out, "Not run in this invocation: `--label-sizes 96,112,224` trains the paper net with each label mode on the synthetic scenes at those sizes (9 runs a size; 224 px is about 4x the time of 112 px).\n");
         return;
     }
-    let _ = writeln!(out, "The paper net with each label mode on the synthetic scenes; everything but the input size as in the main matrix (the same 224 px window, resampled). Ranked by success at J > 0.25 (decoder of training): `>` a step larger than the seeds' spread, `≈` within it.\n");
-    let mut sizes: Vec<usize> = main
-        .iter()
-        .filter(|r| r.dataset == DatasetKind::Synthetic && LABEL_VARIANTS.contains(&r.variant))
-        .chain(study)
-        .filter_map(size_of)
-        .collect();
+    let _ = writeln!(out, "The paper net with each label mode on the synthetic scenes; the same data, seeds and schedule at every size (the same 224 px window, resampled; in the quick budget {LABEL_STUDY_SYNTH_TRAIN} training scenes, the main matrix's until it moved to more, and the same 200 test scenes). Ranked by success at J > 0.25 (decoder of training): `>` a step larger than the seeds' spread, `≈` within it.\n");
+    let mut sizes: Vec<usize> = study.iter().filter_map(|r| r.size_px).collect();
     sizes.sort_unstable();
     sizes.dedup();
     let _ = writeln!(out, "| input px | configuration | J > 0.25 | J > 0.45 | θ < 10° | runs |");
     let _ = writeln!(out, "|---|---|---|---|---|---|");
     let mut rankings = Vec::new();
     for size in sizes {
-        let at: Vec<RunResult> = main
-            .iter()
-            .filter(|r| r.dataset == DatasetKind::Synthetic)
-            .chain(study)
-            .filter(|r| size_of(r) == Some(size))
-            .cloned()
-            .collect();
+        let at: Vec<RunResult> = study.iter().filter(|r| r.size_px == Some(size)).cloned().collect();
         for v in LABEL_VARIANTS {
             let m = |pick: &dyn Fn(&RunResult) -> Option<f64>| {
                 pct(stats::metric(&at, DatasetKind::Synthetic, v, pick))
@@ -130,7 +127,8 @@ mod tests {
     fn the_study_is_the_three_label_modes_at_each_size_with_every_seed() {
         let runs = label_runs(Budget::Quick, 3, &[112, 224], Path::new("/w"));
         assert_eq!(runs.len(), 2 * 3 * 3);
-        let base = base_config(
+        let base = study_base(Budget::Quick, Path::new("/w"));
+        let main = base_config(
             Budget::Quick,
             DatasetKind::Synthetic,
             Path::new("/w"),
@@ -140,12 +138,18 @@ mod tests {
         for r in &runs {
             assert_eq!(r.config.experiment.crop.size_px, r.size_px.unwrap());
             assert_eq!(r.dataset, DatasetKind::Synthetic);
-            // Only the size (and the variant's labels) differ from the main matrix's run.
+            // Only the size (and the variant's labels) differ between the study's runs.
             let mut same = r.config.clone();
             same.experiment.crop.size_px = base.experiment.crop.size_px;
             same.experiment.labels = base.experiment.labels;
             same.experiment.seed = base.experiment.seed;
             assert_eq!(crate::fingerprint(&same), crate::fingerprint(&base));
+            assert_eq!(r.config.experiment.data.synth.count, LABEL_STUDY_SYNTH_TRAIN + 200);
         }
+        // And the study's data from the main matrix's by the number of scenes only.
+        let mut same = base.clone();
+        same.experiment.data = main.experiment.data.clone();
+        same.experiment.crop.size_px = main.experiment.crop.size_px;
+        assert_eq!(crate::fingerprint(&same), crate::fingerprint(&main));
     }
 }

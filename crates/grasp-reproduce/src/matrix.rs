@@ -2,7 +2,7 @@
 use crate::ReproduceError;
 use grasp_labels::LabelMode;
 use grasp_net::ModelKind;
-use grasp_train::{DatasetKind, EvalReport, Fold, SplitKind, TrainConfig};
+use grasp_train::{DataConfig, DatasetKind, EvalReport, Fold, SplitKind, TrainConfig};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -102,7 +102,12 @@ impl Variant {
     }
 }
 
+/// The quick budget's input size on the real samples (their runs are not yet retrained at
+/// 112 px: 42 runs, about an hour on 2 cores).
 pub const QUICK_SIZE: usize = 96;
+/// The quick budget's input size on the synthetic scenes: 112 px, the size issue 18 asks for
+/// where 224 px does not fit the CPU, and the quick preset's.
+pub const QUICK_SYNTH_SIZE: usize = 112;
 /// The quick budget's cap; runs end sooner once converged ([`QUICK_STOP_PATIENCE`]).
 pub const QUICK_EPOCHS: usize = 12;
 /// Patience 3 on 24 validation scenes stopped runs at epoch 6-9 on noise (one scene is 4
@@ -113,9 +118,13 @@ pub const QUICK_STOP_PATIENCE: usize = 4;
 const QUICK_REAL_EPOCHS: usize = 10;
 /// The full budget's (the paper's 60 epochs, as a cap).
 const FULL_STOP_PATIENCE: usize = 10;
-/// Synthetic scenes that train (and validate) and that are held apart for the test: at least 200
-/// test scenes, so that one scene is half a point (issue 18).
-pub const QUICK_SYNTH_TRAIN: usize = 240;
+/// Synthetic scenes that train (and validate) in the quick matrix: the quick preset's 480 (the
+/// paper net 77 % at 112 px there, docs/training.md row S10; 240 scenes at 96 px gave 57 %).
+pub const QUICK_SYNTH_TRAIN: usize = 480;
+/// The label study's training scenes at every size (the matrix's until stop 18), so that its
+/// 224 px runs, 75 minutes on 2 cores, stay comparable across sizes and are not retrained.
+pub const LABEL_STUDY_SYNTH_TRAIN: usize = 240;
+/// Scenes held apart for the test: at least 200, so that one scene is half a point (issue 18).
 pub const SYNTH_TEST_SCENES: usize = 200;
 const QUICK_EXTRA_SYNTH: usize = 144;
 
@@ -193,8 +202,9 @@ pub fn base_config(
         }
         Budget::Quick => {
             let mut c = TrainConfig::quick(dataset);
-            // 63 runs in about an hour on 2 quiet cores: 96 px inputs (the 224 px window
-            // resampled), the paper's width, at most 12 epochs. The angle as cos/sin maps (the
+            // 63 runs in about two hours on 2 quiet cores: 112 px synthetic and 96 px real inputs
+            // (the 224 px window resampled), the paper's width, at most 12 epochs. The angle as
+            // cos/sin maps (the
             // quick preset's): with the paper's K classes no variant learned how to turn at this
             // budget (32-44 % on synthetic scenes; docs/training.md, "The angle head").
             c.runtime.precision = grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cpu).precision;
@@ -203,7 +213,9 @@ pub fn base_config(
             e.schedule.epochs = QUICK_EPOCHS;
             e.schedule.stop_patience = Some(QUICK_STOP_PATIENCE);
             e.schedule.lr_patience = 2;
-            e.data.synth.count = QUICK_SYNTH_TRAIN + SYNTH_TEST_SCENES;
+            // The real samples' runs keep the count they were trained with (it is part of their
+            // fingerprint; their extra scenes are `extra_synthetic`).
+            e.data.synth.count = LABEL_STUDY_SYNTH_TRAIN + SYNTH_TEST_SCENES;
             c
         }
     };
@@ -214,11 +226,14 @@ pub fn base_config(
     let extra_synthetic = if budget == Budget::Quick { QUICK_EXTRA_SYNTH } else { 800 };
     match dataset {
         DatasetKind::Synthetic => {
-            d.split = SplitKind::Image;
-            let n = d.synth.count;
-            d.train_fraction = (n - SYNTH_TEST_SCENES) as f64 / n as f64;
-            d.val_fraction = 0.2;
-            d.path = Some(work.join("data").join(d.synth.cache_key()));
+            let train = match budget {
+                Budget::Quick => {
+                    e.crop.size_px = QUICK_SYNTH_SIZE;
+                    QUICK_SYNTH_TRAIN
+                }
+                Budget::Full => d.synth.count - SYNTH_TEST_SCENES,
+            };
+            synthetic_data(d, train, work);
         }
         DatasetKind::Cornell => {
             d.path = Some(cornell.to_path_buf());
@@ -241,6 +256,16 @@ pub fn base_config(
         e.schedule.epochs = QUICK_REAL_EPOCHS;
     }
     c
+}
+
+/// Makes `d` the synthetic data set of `train_scenes` training and validation scenes (a fifth
+/// validates) and the [`SYNTH_TEST_SCENES`] held apart, generated once into `work/data`.
+pub fn synthetic_data(d: &mut DataConfig, train_scenes: usize, work: &Path) {
+    d.synth.count = train_scenes + SYNTH_TEST_SCENES;
+    d.split = SplitKind::Image;
+    d.train_fraction = train_scenes as f64 / d.synth.count as f64;
+    d.val_fraction = 0.2;
+    d.path = Some(work.join("data").join(d.synth.cache_key()));
 }
 
 /// Every run, `seeds` of each configuration on each data set. On the real samples run `s` is
@@ -345,6 +370,20 @@ mod tests {
             );
             let patience = (r.dataset == DatasetKind::Synthetic).then_some(QUICK_STOP_PATIENCE);
             assert_eq!(r.config.experiment.schedule.stop_patience, patience, "{}", r.dataset);
+        }
+    }
+
+    #[test]
+    fn quick_synthetic_runs_are_112_px_on_480_scenes_and_the_real_ones_96_px() {
+        let p = Path::new("/data");
+        for r in runs(Budget::Quick, 1, p, p, p) {
+            let e = &r.config.experiment;
+            if r.dataset == DatasetKind::Synthetic {
+                assert_eq!(e.crop.size_px, QUICK_SYNTH_SIZE);
+                assert_eq!(e.data.synth.count, QUICK_SYNTH_TRAIN + SYNTH_TEST_SCENES);
+            } else {
+                assert_eq!(e.crop.size_px, QUICK_SIZE, "{}", r.dataset);
+            }
         }
     }
 }

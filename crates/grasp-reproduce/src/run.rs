@@ -167,10 +167,14 @@ pub fn reproduce(req: &Request, progress: &mut dyn FnMut(Progress)) -> Result<Pa
             Some(done) => Some(done),
             None => merge_from(&req.elsewhere(spec), &cfg, progress),
         };
-        results.push(match done {
+        let mut result = match done {
             Some(done) => done,
             None => run_one(spec, &cfg, progress)?,
-        });
+        };
+        // The spec says which part of the report a run belongs to: a main-matrix run of the same
+        // configuration, moved into a study folder, counts as the study's.
+        result.size_px = spec.size_px;
+        results.push(result);
     }
     let ctx = report::Context {
         command: req.command.clone(),

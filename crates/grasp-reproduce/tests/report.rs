@@ -52,34 +52,39 @@ fn the_report_of_the_committed_results_has_every_section_plot_and_paper_figure()
     assert_eq!(back.len(), results.len());
 }
 
-/// The label study's section: the committed synthetic label runs copied as a "112 px" study give
-/// the same order at both sizes; with the `paper` copies' successes zeroed the order changes.
+/// The label study's section: the committed synthetic label runs copied as a "96 px" and a
+/// "112 px" study give the same order at both sizes; with the 112 px `paper` copies' successes
+/// zeroed the order changes.
 #[test]
 fn the_label_study_says_whether_the_ranking_changes_with_the_size() {
     let json = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/results/results.json");
     let results: Vec<RunResult> = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     let labels = grasp_reproduce::label_study::LABEL_VARIANTS;
-    let study: Vec<RunResult> = results
-        .iter()
-        .filter(|r| r.dataset == grasp_train::DatasetKind::Synthetic && labels.contains(&r.variant))
-        .cloned()
-        .map(|mut r| {
-            r.size_px = Some(112);
-            r
+    let study: Vec<RunResult> = [96, 112]
+        .into_iter()
+        .flat_map(|px| {
+            results
+                .iter()
+                .filter(|r| r.dataset == grasp_train::DatasetKind::Synthetic && labels.contains(&r.variant))
+                .cloned()
+                .map(move |mut r| {
+                    r.size_px = Some(px);
+                    r
+                })
         })
         .collect();
-    assert_eq!(study.len(), 9);
+    assert_eq!(study.len(), 18);
     let ctx = context();
     let dir = tempfile::tempdir().unwrap();
     let text = std::fs::read_to_string(write_report(dir.path(), &results, &study, &ctx).unwrap()).unwrap();
-    assert!(text.contains("- 112 px: `"), "{text}");
+    assert!(text.contains("- 96 px: `") && text.contains("- 112 px: `"), "{text}");
     assert!(text.contains("**Ranking across sizes: the same order at every size**"));
     assert!(dir.path().join("label_study.json").is_file());
 
     let worse: Vec<RunResult> = study
         .into_iter()
         .map(|mut r| {
-            if r.variant == grasp_reproduce::Variant::Paper {
+            if r.variant == grasp_reproduce::Variant::Paper && r.size_px == Some(112) {
                 r.eval.summary.success_rate = -1.0;
             }
             r
