@@ -12,6 +12,7 @@ pub mod eval;
 pub mod export;
 pub mod import_grconvnet;
 pub mod model_info;
+mod net_args;
 pub mod pose;
 pub mod predict;
 pub mod reproduce;

@@ -1,9 +1,10 @@
 //! `grasp train`: trains a model (library: `grasp_train::train_with`), with a progress bar, and
 //! ends by printing where the model, the report and the plots are.
+use super::net_args::NetSwitches;
 use anyhow::{Context, Result};
 use grasp_dataset::InputMode;
 use grasp_labels::LabelMode;
-use grasp_net::{AngleHead, ModelKind, PrecisionChoice};
+use grasp_net::{ModelKind, PrecisionChoice};
 use grasp_train::{
     BatchProgress, DatasetKind, DeviceKind, EpochRecord, LrSchedule, Preset, RunInfo, Selection, SplitKind,
     TrainObserver, TrainOptions,
@@ -30,22 +31,8 @@ pub struct Args {
     /// Quality labels (paper net): ggt (this paper), binary (GG-CNN), gauss2d (Cao et al.).
     #[arg(long)]
     pub labels: Option<LabelMode>,
-    /// Ablation: a plain 3x3 conv instead of the deformable one.
-    #[arg(long)]
-    pub no_dcn: bool,
-    /// Ablation: no global-local feature fusion.
-    #[arg(long)]
-    pub no_glff: bool,
-    /// Ablation: only the full-size output head.
-    #[arg(long)]
-    pub single_scale: bool,
-    /// Angle output: classes (K maps, the paper net's) or cossin (cos 2 theta and sin 2 theta,
-    /// GR-ConvNet's); default: the model's own.
-    #[arg(long, value_name = "classes|cossin")]
-    pub angle_head: Option<AngleHead>,
-    /// Paper net: GR-ConvNet's full-size 9x9 conv before the full-size head.
-    #[arg(long)]
-    pub tail: bool,
+    #[command(flatten)]
+    pub net: NetSwitches,
     #[arg(long)]
     pub input: Option<InputMode>,
     /// Network input side in pixels (a multiple of 4).
@@ -102,9 +89,6 @@ pub struct Args {
     /// of smooth L1 on every pixel (`--angle-loss ce`), or the paper's smooth L1 (`l1`).
     #[arg(long, value_name = "l1|ce")]
     pub angle_loss: Option<String>,
-    /// Channels at full size (the paper: 32); S/2 has twice, S/4 four times as many.
-    #[arg(long, value_name = "C")]
-    pub base_channels: Option<i64>,
     /// Augmentation: paper (shift, flip), anchors (quarter turns, zoom), strong (any angle, zoom
     /// 0.5-1, shift, flip), mild (any angle, zoom 0.85-1, shift, flip) or none.
     #[arg(long, value_name = "NAME")]

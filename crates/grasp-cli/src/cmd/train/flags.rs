@@ -2,7 +2,6 @@
 //! replacing one, part by part (network and labels, schedule, data, loss, runtime).
 use super::Args;
 use anyhow::{Context, Result};
-use grasp_net::ModelKind;
 use grasp_train::{Preset, TrainConfig};
 use std::path::PathBuf;
 
@@ -79,21 +78,7 @@ fn set_net_and_labels(a: &Args, e: &mut grasp_train::Experiment) -> Result<()> {
         e.set_model_and_labels(m);
     }
     set(&mut e.labels, a.labels);
-    let net = &mut e.net;
-    // As `model-info` and `bench-infer`: GR-ConvNet has none of the paper net's parts.
-    anyhow::ensure!(
-        net.model == ModelKind::Paper || !(a.no_dcn || a.no_glff || a.single_scale || a.tail),
-        "--no-dcn, --no-glff, --single-scale and --tail apply to --model paper only"
-    );
-    net.deformable &= !a.no_dcn;
-    net.glff &= !a.no_glff;
-    net.multi_scale &= !a.single_scale;
-    if a.angle_head.is_some() {
-        net.angle_head_override = a.angle_head;
-    }
-    net.tail |= a.tail;
-    set(&mut net.base_channels, a.base_channels);
-    Ok(())
+    a.net.apply(&mut e.net)
 }
 
 fn set_schedule(a: &Args, s: &mut grasp_train::Schedule) -> Result<()> {
