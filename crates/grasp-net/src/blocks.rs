@@ -36,7 +36,7 @@ impl ResBlock {
     }
 
     pub fn forward_t(&self, x: &Tensor, train: bool) -> Tensor {
-        let y = self.conv1.forward_t(x, train).relu();
+        let y = self.conv1.forward_t(x, train).relu_();
         self.conv2.forward_t(&y, train) + x
     }
 
@@ -77,11 +77,11 @@ impl Gfab {
 
     pub fn forward(&self, x: &Tensor) -> Tensor {
         let size = x.size();
-        let pooled = self.attn.forward(x).relu().mean_dim([2i64, 3].as_slice(), false, None);
+        let pooled = self.attn.forward(x).relu_().mean_dim([2i64, 3].as_slice(), false, None);
         let alpha =
-            self.fc2.forward(&self.fc1.forward(&pooled).relu()).sigmoid().view([size[0], size[1], 1, 1]);
-        let local = self.local.forward(x).relu();
-        self.out.forward(&(local * alpha)).relu()
+            self.fc2.forward(&self.fc1.forward(&pooled).relu_()).sigmoid().view([size[0], size[1], 1, 1]);
+        let local = self.local.forward(x).relu_();
+        self.out.forward(&(local * alpha)).relu_()
     }
 
     pub fn macs(&self, hw: [i64; 2]) -> i64 {
@@ -138,10 +138,10 @@ impl Lfeb {
     pub fn forward(&self, x: &Tensor) -> Tensor {
         let mut features = vec![x.shallow_clone()];
         for conv in &self.dense {
-            let y = conv.forward(&Tensor::cat(&features, 1)).relu();
+            let y = conv.forward(&Tensor::cat(&features, 1)).relu_();
             features.push(y);
         }
-        self.fuse.forward(&Tensor::cat(&features, 1)).relu()
+        self.fuse.forward(&Tensor::cat(&features, 1)).relu_()
     }
 
     pub fn macs(&self, hw: [i64; 2]) -> i64 {

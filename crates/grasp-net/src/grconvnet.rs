@@ -120,14 +120,14 @@ impl GrConvNet {
 
 impl GraspModel for GrConvNet {
     fn forward_t(&self, x: &Tensor, train: bool) -> NetOutput {
-        let mut x = self.conv1.forward_t(x, train).relu();
-        x = self.conv2.forward_t(&x, train).relu();
-        x = self.conv3.forward_t(&x, train).relu();
+        let mut x = self.conv1.forward_t(x, train).relu_();
+        x = self.conv2.forward_t(&x, train).relu_();
+        x = self.conv3.forward_t(&x, train).relu_();
         for block in &self.res {
             x = block.forward_t(&x, train);
         }
-        x = self.conv4.forward_t(&x, train).relu();
-        x = self.conv5.forward_t(&x, train).relu();
+        x = self.conv4.forward_t(&x, train).relu_();
+        x = self.conv5.forward_t(&x, train).relu_();
         x = self.conv6.forward(&x);
         let mut scale = ScaleOutput {
             quality: self.pos.forward(&x),

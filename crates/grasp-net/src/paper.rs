@@ -203,9 +203,12 @@ impl PaperNet {
 
 impl GraspModel for PaperNet {
     fn forward_t(&self, x: &Tensor, train: bool) -> NetOutput {
-        let mut x = self.stem.forward_t(x, train).relu();
-        x = self.down1.forward_t(&x, train).relu();
-        x = self.down2.forward_t(&x, train).relu();
+        // In-place ReLUs (here and in `blocks`): a conv or batch norm keeps its input for the
+        // backward, not its output, so the ReLU after it may overwrite the output; one full-size
+        // map fewer to allocate and write per layer. Autograd refuses at backward time if not.
+        let mut x = self.stem.forward_t(x, train).relu_();
+        x = self.down1.forward_t(&x, train).relu_();
+        x = self.down2.forward_t(&x, train).relu_();
         for block in &self.res {
             x = block.forward_t(&x, train);
         }
@@ -215,7 +218,7 @@ impl GraspModel for PaperNet {
             x = features;
             scales.extend(maps);
             if let Some(up) = self.ups.get(i) {
-                x = up.forward_t(&x, train).relu();
+                x = up.forward_t(&x, train).relu_();
             }
         }
         // Built coarse to fine; callers index 0 = full size.
