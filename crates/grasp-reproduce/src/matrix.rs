@@ -204,9 +204,9 @@ pub fn base_config(
             let mut c = TrainConfig::quick(dataset);
             // 63 runs in about two hours on 2 quiet cores: 112 px synthetic and 96 px real inputs
             // (the 224 px window resampled), the paper's width, at most 12 epochs. The angle as
-            // cos/sin maps (the
-            // quick preset's): with the paper's K classes no variant learned how to turn at this
-            // budget (32-44 % on synthetic scenes; docs/training.md, "The angle head").
+            // cos/sin maps (the quick preset's): with the paper's K classes no variant learned how
+            // to turn at this budget (32-44 % on synthetic scenes; docs/training.md, "The angle
+            // head").
             c.runtime.precision = grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cpu).precision;
             let e = &mut c.experiment;
             e.crop.size_px = QUICK_SIZE;
