@@ -102,12 +102,9 @@ impl Variant {
     }
 }
 
-/// The quick budget's input size on the real samples (their runs are not yet retrained at
-/// 112 px: 42 runs, about an hour on 2 cores).
-pub const QUICK_SIZE: usize = 96;
-/// The quick budget's input size on the synthetic scenes: 112 px, the size issue 18 asks for
-/// where 224 px does not fit the CPU, and the quick preset's.
-pub const QUICK_SYNTH_SIZE: usize = 112;
+/// The quick budget's input size on every data set: 112 px, the size issue 18 asks for where
+/// 224 px does not fit the CPU, and the quick preset's (96 px until stop 19 on the real samples).
+pub const QUICK_SIZE: usize = 112;
 /// The quick budget's cap; runs end sooner once converged ([`QUICK_STOP_PATIENCE`]).
 pub const QUICK_EPOCHS: usize = 12;
 /// Patience 3 on 24 validation scenes stopped runs at epoch 6-9 on noise (one scene is 4
@@ -202,8 +199,8 @@ pub fn base_config(
         }
         Budget::Quick => {
             let mut c = TrainConfig::quick(dataset);
-            // 63 runs in about two hours on 2 quiet cores: 112 px synthetic and 96 px real inputs
-            // (the 224 px window resampled), the paper's width, at most 12 epochs. The angle as
+            // 63 runs in about two hours on 2 quiet cores: 112 px inputs (the 224 px window
+            // resampled), the paper's width, at most 12 epochs. The angle as
             // cos/sin maps (the quick preset's): with the paper's K classes no variant learned how
             // to turn at this budget (32-44 % on synthetic scenes; docs/training.md, "The angle
             // head").
@@ -227,10 +224,7 @@ pub fn base_config(
     match dataset {
         DatasetKind::Synthetic => {
             let train = match budget {
-                Budget::Quick => {
-                    e.crop.size_px = QUICK_SYNTH_SIZE;
-                    QUICK_SYNTH_TRAIN
-                }
+                Budget::Quick => QUICK_SYNTH_TRAIN,
                 Budget::Full => d.synth.count - SYNTH_TEST_SCENES,
             };
             synthetic_data(d, train, work);
@@ -374,15 +368,13 @@ mod tests {
     }
 
     #[test]
-    fn quick_synthetic_runs_are_112_px_on_480_scenes_and_the_real_ones_96_px() {
+    fn quick_runs_are_112_px_and_the_synthetic_ones_on_480_scenes() {
         let p = Path::new("/data");
         for r in runs(Budget::Quick, 1, p, p, p) {
             let e = &r.config.experiment;
+            assert_eq!(e.crop.size_px, 112, "{}", r.dataset);
             if r.dataset == DatasetKind::Synthetic {
-                assert_eq!(e.crop.size_px, QUICK_SYNTH_SIZE);
                 assert_eq!(e.data.synth.count, QUICK_SYNTH_TRAIN + SYNTH_TEST_SCENES);
-            } else {
-                assert_eq!(e.crop.size_px, QUICK_SIZE, "{}", r.dataset);
             }
         }
     }

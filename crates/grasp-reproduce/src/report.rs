@@ -337,7 +337,7 @@ pub fn write(
     );
     let _ = writeln!(out, "- seeds per configuration: {} (seed 0 .. {}); the split, data and schedule are the same for every seed and configuration of a data set", ctx.seeds, ctx.seeds - 1);
     let budget = match ctx.budget {
-        Budget::Quick => "quick: a reduced schedule for a 2-core CPU (112 px inputs on the synthetic scenes, 96 px on the real samples; synthetic runs train at most 12 epochs and end once the success on their 96 validation scenes has not improved for 4, the real samples' runs 10 epochs, their 2-3 validation images being too few to judge; bf16 mixed precision where the CPU computes it natively; the angle as cos/sin maps): far from the paper's 60 epochs at 224 px; the `full` budget is the paper's schedule, for a GPU",
+        Budget::Quick => "quick: a reduced schedule for a 2-core CPU (112 px inputs; synthetic runs train at most 12 epochs and end once the success on their 96 validation scenes has not improved for 4, the real samples' runs 10 epochs, their 2-3 validation images being too few to judge; bf16 mixed precision where the CPU computes it natively; the angle as cos/sin maps): far from the paper's 60 epochs at 224 px; the `full` budget is the paper's schedule, for a GPU",
         Budget::Full => "full: the paper's schedule (224 px, at most 60 epochs, ending after 10 without a better validation loss, Adam 1e-3, batch 8, the paper's K angle classes)",
     };
     let _ = writeln!(out, "- budget: {budget}\n");

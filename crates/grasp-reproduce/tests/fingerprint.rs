@@ -2,10 +2,10 @@
 //! sessions, so a change throws away every finished run. The values are those of issue 18's
 //! matrix (cos/sin angle maps in the quick budget, runs ended by convergence, 200 synthetic test
 //! scenes, the real samples cross-validated; they replaced the pins of commit b5bc626 on
-//! purpose; in stop 18 the quick synthetic runs moved to 112 px and 480 training scenes, on
-//! purpose, the real and full runs unchanged): four configurations written out in `fixtures/fingerprints.tsv` (readable when one
-//! differs), and an FNV-1a hash of the lines of the whole matrix of both budgets, 3 seeds, on
-//! fixed paths.
+//! purpose; in stop 18 the quick synthetic runs moved to 112 px and 480 training scenes, in stop
+//! 19 the quick real runs to 112 px, each on purpose, the full runs unchanged): four
+//! configurations written out in `fixtures/fingerprints.tsv` (readable when one differs), and an
+//! FNV-1a hash of the lines of the whole matrix of both budgets, 3 seeds, on fixed paths.
 //!
 //! A deliberate change of `TrainConfig` changes these values; then every finished run is trained
 //! again, and this test is the place to see that happen and to update the pins on purpose.
@@ -54,8 +54,8 @@ fn the_whole_matrix_has_the_pinned_fingerprints() {
     let lines = matrix_lines();
     assert_eq!(lines.len(), 2 * 7 * 3 * 3);
     let all = lines.concat();
-    assert_eq!(all.len(), 143_628, "length of all fingerprint lines");
-    assert_eq!(fnv1a(all.as_bytes()), 0xd84c_a289_01fe_a615, "hash of all fingerprint lines");
+    assert_eq!(all.len(), 143_670, "length of all fingerprint lines");
+    assert_eq!(fnv1a(all.as_bytes()), 0xfa68_6238_1363_03d1, "hash of all fingerprint lines");
 }
 
 #[test]
