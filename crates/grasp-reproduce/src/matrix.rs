@@ -115,8 +115,10 @@ pub const QUICK_STOP_PATIENCE: usize = 4;
 const QUICK_REAL_EPOCHS: usize = 10;
 /// The full budget's (the paper's 60 epochs, as a cap).
 const FULL_STOP_PATIENCE: usize = 10;
-/// Synthetic scenes that train (and validate) in the quick matrix: the quick preset's 480 (the
-/// paper net 77 % at 112 px there, docs/training.md row S10; 240 scenes at 96 px gave 57 %).
+/// Synthetic scenes that train (and validate) in the quick matrix: the quick preset's 480 of
+/// stop 18 (the paper net 77 % at 112 px there, docs/training.md row S10; 240 scenes at 96 px gave
+/// 57 %). The preset has 960 since stop 19; the matrix keeps 480 until it is retrained (21 runs
+/// at twice the time; docs/training.md, "More steps").
 pub const QUICK_SYNTH_TRAIN: usize = 480;
 /// The label study's training scenes at every size (the matrix's until stop 18), so that its
 /// 224 px runs, 75 minutes on 2 cores, stay comparable across sizes and are not retrained.

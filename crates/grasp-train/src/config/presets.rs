@@ -68,12 +68,13 @@ impl TrainConfig {
     }
 
     /// The quick recipe, measured on a 2-core CPU (docs/training.md has the table of what each
-    /// choice bought): the 224 px window (Jacquard: the whole image) resampled to 112 px, 480
-    /// synthetic scenes of one object each (as Cornell and Jacquard show), 12 epochs, a cosine
-    /// learning rate after a 5 % warm-up, mild augmentation (any angle, little zoom), grasp-region
-    /// pixels weighted 10x in the loss, `best` chosen by validation success, the angle as cos/sin
-    /// maps ([`AngleHead::CosSin`]). fp32 here; `grasp train` turns `--precision auto` into bf16
-    /// where the hardware computes it natively.
+    /// choice bought): the 224 px window (Jacquard: the whole image) resampled to 112 px, 960
+    /// synthetic scenes of one object each (as Cornell and Jacquard show; 480 until stop 19: twice
+    /// the scenes in twice the time lifted 400 independent scenes from 72.8 to 82.4 %, row P960),
+    /// 12 epochs, a cosine learning rate after a 5 % warm-up, mild augmentation (any angle, little
+    /// zoom), grasp-region pixels weighted 10x in the loss, `best` chosen by validation success,
+    /// the angle as cos/sin maps ([`AngleHead::CosSin`]). fp32 here; `grasp train` turns
+    /// `--precision auto` into bf16 where the hardware computes it natively.
     pub fn quick(dataset: DatasetKind) -> Self {
         let mut c = Self::paper(dataset);
         c.runtime.out = PathBuf::from("runs/quick");
@@ -82,7 +83,7 @@ impl TrainConfig {
         e.preset = Preset::Quick;
         e.crop.size_px = 112;
         e.crop.window_px = Some(if dataset == DatasetKind::Jacquard { 1024.0 } else { 224.0 });
-        e.data.synth.count = 480;
+        e.data.synth.count = 960;
         e.data.synth.objects = (1, 1);
         e.schedule.epochs = 12;
         e.schedule.lr_patience = 3;
