@@ -103,7 +103,9 @@ impl Variant {
 }
 
 /// The quick budget's input size on every data set: 112 px, the size issue 18 asks for where
-/// 224 px does not fit the CPU, and the quick preset's (96 px until stop 19 on the real samples).
+/// 224 px does not fit the CPU (96 px until stop 19 on the real samples). The quick preset's size
+/// too, but set here on its own, as the scene count is: a preset change must not retrain the
+/// matrix.
 pub const QUICK_SIZE: usize = 112;
 /// The quick budget's cap; runs end sooner once converged ([`QUICK_STOP_PATIENCE`]).
 pub const QUICK_EPOCHS: usize = 12;
@@ -202,10 +204,9 @@ pub fn base_config(
         Budget::Quick => {
             let mut c = TrainConfig::quick(dataset);
             // 63 runs in about two hours on 2 quiet cores: 112 px inputs (the 224 px window
-            // resampled), the paper's width, at most 12 epochs. The angle as
-            // cos/sin maps (the quick preset's): with the paper's K classes no variant learned how
-            // to turn at this budget (32-44 % on synthetic scenes; docs/training.md, "The angle
-            // head").
+            // resampled), the paper's width, at most 12 epochs. The angle as cos/sin maps (the quick
+            // preset's): with the paper's K classes no variant learned how to turn at this budget
+            // (32-44 % on synthetic scenes; docs/training.md, "The angle head").
             c.runtime.precision = grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cpu).precision;
             let e = &mut c.experiment;
             e.crop.size_px = QUICK_SIZE;
