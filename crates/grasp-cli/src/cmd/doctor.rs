@@ -22,6 +22,8 @@ struct Report {
     precision_auto_cpu: grasp_net::PrecisionDecision,
     /// The same on CUDA, when a device is present.
     precision_auto_cuda: Option<grasp_net::PrecisionDecision>,
+    /// How the deformable conv samples on the CPU (the fused kernel, or tensor ops).
+    deform_sampler_cpu: &'static str,
 }
 
 /// The folder of the libtorch this process actually loaded, read from its memory map (the rpath
@@ -56,6 +58,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         precision_auto_cpu: grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cpu),
         precision_auto_cuda: tch::Cuda::is_available()
             .then(|| grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cuda(0))),
+        deform_sampler_cpu: grasp_net::deform::cpu_sampler(),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -73,6 +76,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if let Some(p) = &report.precision_auto_cuda {
             println!("                {} on CUDA ({})", p.precision.name(), p.reason);
         }
+        println!("deform conv:    {} on the CPU, tensor ops on CUDA", report.deform_sampler_cpu);
         println!("tensor check:   {}", if report.tensor_check { "ok" } else { "FAILED" });
     }
     let mut problems = Vec::new();

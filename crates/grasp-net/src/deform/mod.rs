@@ -1,8 +1,10 @@
 //! Deformable convolution (DCNv1 / DCNv2) from tensor ops, its layer, and the torchvision check.
 pub mod fixtures;
 mod layer;
+mod native;
 mod op;
 mod sample;
 
 pub use layer::{DeformConfig, DeformConv2d};
-pub use op::{deform_conv2d, ConvGeometry};
+pub use native::{cpu_sampler, fused_kernel_built, SAMPLER_ENV};
+pub use op::{deform_conv2d, deform_conv2d_sampled, ConvGeometry, Sampler};

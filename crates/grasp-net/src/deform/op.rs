@@ -7,8 +7,21 @@
 //! each neighbour outside the image counting as zero.
 use tch::{Device, Kind, Tensor};
 
+use super::native;
 use super::sample::{columns, Dims};
 use crate::error::NetError;
+
+/// How [`deform_conv2d_sampled`] computes its im2col columns.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Sampler {
+    /// The fused C++ kernel (`csrc/deform_columns.cpp`) where it runs: on the CPU, in f32 or f64
+    /// sampling, when the build found libtorch's headers; tensor ops elsewhere.
+    #[default]
+    Auto,
+    /// Tensor ops on every device (corner rows and weights, then `embedding_bag`): the form the
+    /// kernel is checked against.
+    TensorOps,
+}
 
 /// Stride, zero padding and dilation of a 2-D convolution, as `[rows, columns]`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -81,7 +94,20 @@ pub fn deform_conv2d(
     mask: Option<&Tensor>,
     geometry: &ConvGeometry,
 ) -> Result<Tensor, NetError> {
-    deform_conv2d_chunked(input, offset, weight, bias, mask, geometry, None)
+    deform_conv2d_chunked(input, offset, weight, bias, mask, geometry, Sampler::Auto, None)
+}
+
+/// [`deform_conv2d`] with the columns computed by `sampler` (the benches race the two).
+pub fn deform_conv2d_sampled(
+    input: &Tensor,
+    offset: &Tensor,
+    weight: &Tensor,
+    bias: Option<&Tensor>,
+    mask: Option<&Tensor>,
+    geometry: &ConvGeometry,
+    sampler: Sampler,
+) -> Result<Tensor, NetError> {
+    deform_conv2d_chunked(input, offset, weight, bias, mask, geometry, sampler, None)
 }
 
 /// Columns over this size are computed in batch chunks of at most [`CHUNK_BYTES`]. glibc serves a
@@ -95,6 +121,7 @@ const CHUNK_BYTES: i64 = 16 << 20;
 
 /// [`deform_conv2d`] over batch chunks whose columns stay under `chunk_bytes` (at least one
 /// sample per chunk); `None`: the sizes above.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn deform_conv2d_chunked(
     input: &Tensor,
     offset: &Tensor,
@@ -102,6 +129,7 @@ pub(crate) fn deform_conv2d_chunked(
     bias: Option<&Tensor>,
     mask: Option<&Tensor>,
     geometry: &ConvGeometry,
+    sampler: Sampler,
     chunk_bytes: Option<i64>,
 ) -> Result<Tensor, NetError> {
     let d = check_shapes(input, offset, weight, bias, mask, geometry)?;
@@ -114,8 +142,9 @@ pub(crate) fn deform_conv2d_chunked(
     let chunk_bytes =
         chunk_bytes.unwrap_or(if n * sample_bytes <= MMAP_MAX_BYTES { i64::MAX } else { CHUNK_BYTES });
     let per = (chunk_bytes / sample_bytes.max(1)).max(1);
+    let s = Sampling { d, geometry: *geometry, pos_kind, sampler };
     let out = if per >= n {
-        chunk_output(input, offset, mask, &weight_2d, bias, &d, geometry, pos_kind)?
+        chunk_output(input, offset, mask, &weight_2d, bias, &s)?
     } else {
         // `split` is one autograd node: its backward concatenates the chunks' gradients once.
         let inputs = input.split(per, 0);
@@ -124,13 +153,22 @@ pub(crate) fn deform_conv2d_chunked(
         let mut outs = Vec::with_capacity(inputs.len());
         for (i, (x, o)) in inputs.iter().zip(&offsets).enumerate() {
             let m = masks.as_ref().map(|m| &m[i]);
-            outs.push(chunk_output(x, o, m, &weight_2d, bias, &d, geometry, pos_kind)?);
+            outs.push(chunk_output(x, o, m, &weight_2d, bias, &s)?);
         }
         Tensor::cat(&outs, 0)
     };
     // [N * L, Cout] is NHWC memory: a channels-last result for free; plain NCHW callers get NCHW.
     let out = out.view([n, d.ho, d.wo, cout]).permute([0, 3, 1, 2]);
     Ok(if is_channels_last(input) { out } else { out.contiguous() })
+}
+
+/// What every batch chunk of one call samples with.
+struct Sampling {
+    d: Dims,
+    geometry: ConvGeometry,
+    /// Positions and sampling in at least f32.
+    pos_kind: Kind,
+    sampler: Sampler,
 }
 
 /// `[n * Ho * Wo, Cout]` of one batch chunk: its columns times the flattened weight, plus bias.
@@ -140,11 +178,21 @@ fn chunk_output(
     mask: Option<&Tensor>,
     weight_2d: &Tensor,
     bias: Option<&Tensor>,
-    d: &Dims,
-    geometry: &ConvGeometry,
-    pos_kind: Kind,
+    s: &Sampling,
 ) -> Result<Tensor, NetError> {
-    let cols = columns(input, offset, mask, d, geometry, pos_kind)?.to_kind(input.kind());
+    let (d, pos_kind) = (&s.d, s.pos_kind);
+    let fused =
+        s.sampler == Sampler::Auto && native::enabled() && native::available(input.device(), pos_kind);
+    let cols = if fused {
+        let mask = mask.map(|m| m.to_kind(pos_kind));
+        // bf16 columns straight from the kernel: no f32 copy of them (nor of their gradient).
+        let bf16 = input.kind() == Kind::BFloat16 && pos_kind == Kind::Float;
+        let (x, o) = (input.to_kind(pos_kind), offset.to_kind(pos_kind));
+        native::columns(&x, &o, mask.as_ref(), d, &s.geometry, bf16)?
+    } else {
+        columns(input, offset, mask, d, &s.geometry, pos_kind)?
+    };
+    let cols = cols.to_kind(input.kind());
     // Results of ops track gradients only in grad mode (tch cannot ask for the mode directly).
     let tracked = cols.requires_grad()
         || weight_2d.requires_grad()
@@ -248,7 +296,17 @@ mod tests {
         let w = leaf(wavy(&[5, 4, 3, 3], 0.91, 1.0));
         let b = leaf(wavy(&[5], 2.1, 1.0));
         let g = ConvGeometry::square(1, 1, 1);
-        let y = deform_conv2d_chunked(&x, &offset, &w, Some(&b), Some(&mask), &g, Some(chunk_bytes)).unwrap();
+        let y = deform_conv2d_chunked(
+            &x,
+            &offset,
+            &w,
+            Some(&b),
+            Some(&mask),
+            &g,
+            Sampler::Auto,
+            Some(chunk_bytes),
+        )
+        .unwrap();
         (&y * y.sin()).sum(Kind::Double).backward();
         vec![y.detach(), x.grad(), offset.grad(), mask.grad(), w.grad(), b.grad()]
     }

@@ -1,0 +1,122 @@
+//! The fused CPU kernel of the deformable conv's sampling (`csrc/deform_columns.cpp`): the same
+//! columns as [`super::sample::columns`], with a hand-written backward, as one libtorch autograd
+//! function. Built by `build/native.rs` where libtorch's headers are found (cfg
+//! `grasp_native_deform`); without it, or on CUDA, the tensor-op form runs.
+use tch::{Device, Kind, Tensor};
+
+use super::op::ConvGeometry;
+use super::sample::Dims;
+use crate::error::NetError;
+
+#[cfg(grasp_native_deform)]
+#[allow(unsafe_code)]
+mod ffi {
+    use std::os::raw::c_char;
+    use torch_sys::C_tensor;
+
+    extern "C" {
+        pub fn grasp_deform_columns(
+            input: *const C_tensor,
+            offset: *const C_tensor,
+            mask: *const C_tensor,
+            geom: *const i64,
+            bf16_cols: bool,
+            out: *mut *mut C_tensor,
+        ) -> *mut c_char;
+        pub fn grasp_deform_free_error(message: *mut c_char);
+    }
+}
+
+/// Set to `tensor-ops` to run the tensor-op form everywhere ([`Sampler::Auto`] then means
+/// [`Sampler::TensorOps`]): for racing whole training steps with and without the kernel in one
+/// binary (docs/speed.md), and as a way around the kernel should it ever misbehave.
+///
+/// [`Sampler::Auto`]: super::Sampler::Auto
+/// [`Sampler::TensorOps`]: super::Sampler::TensorOps
+pub const SAMPLER_ENV: &str = "GRASP_DEFORM_SAMPLER";
+
+/// Whether [`SAMPLER_ENV`] leaves the fused kernel on (read once per process). Any value other
+/// than `auto` or `tensor-ops` is reported once on stderr and treated as `auto`.
+pub(crate) fn enabled() -> bool {
+    static ENABLED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *ENABLED.get_or_init(|| match std::env::var(SAMPLER_ENV).as_deref() {
+        Err(_) | Ok("auto") | Ok("") => true,
+        Ok("tensor-ops") => false,
+        Ok(other) => {
+            eprintln!("warning: {SAMPLER_ENV}={other:?} is neither auto nor tensor-ops; using auto");
+            true
+        }
+    })
+}
+
+/// Whether this build has the fused kernel (`build/native.rs` found libtorch's headers).
+pub fn fused_kernel_built() -> bool {
+    cfg!(grasp_native_deform)
+}
+
+/// How the deformable conv samples on the CPU in this process, in words (`grasp doctor`).
+pub fn cpu_sampler() -> &'static str {
+    match (fused_kernel_built(), enabled()) {
+        (true, true) => "fused kernel (csrc/deform_columns.cpp)",
+        (true, false) => "tensor ops (GRASP_DEFORM_SAMPLER=tensor-ops)",
+        (false, _) => "tensor ops (built without the fused kernel: no libtorch headers)",
+    }
+}
+
+/// Whether this build has the fused kernel and it can run on `device` with `kind` inputs.
+pub(crate) fn available(device: Device, kind: Kind) -> bool {
+    fused_kernel_built() && device == Device::Cpu && matches!(kind, Kind::Float | Kind::Double)
+}
+
+/// The im2col columns `[n * Ho * Wo, K * C]` of `input` sampled at `offset` (weighted by `mask`),
+/// tracked by autograd, in the inputs' kind or, with `bf16_cols` (f32 inputs), in bf16 for a bf16
+/// matmul. `input`, `offset` and `mask` must share a kind (f32 or f64) and lie on the CPU
+/// ([`available`]); the shapes are those `op::check_shapes` accepted.
+#[cfg(grasp_native_deform)]
+#[allow(unsafe_code)] // the FFI call into the kernel and the ownership of its result
+pub(crate) fn columns(
+    input: &Tensor,
+    offset: &Tensor,
+    mask: Option<&Tensor>,
+    d: &Dims,
+    g: &ConvGeometry,
+    bf16_cols: bool,
+) -> Result<Tensor, NetError> {
+    let geom =
+        [d.kh, d.kw, g.stride[0], g.stride[1], g.padding[0], g.padding[1], g.dilation[0], g.dilation[1]];
+    let mask_ptr = mask.map_or(std::ptr::null(), |m| m.as_ptr());
+    let mut out: *mut torch_sys::C_tensor = std::ptr::null_mut();
+    // SAFETY: the pointers are live tch tensors (at::Tensor objects) for the whole call, `geom`
+    // holds the 8 values the kernel reads, and on success `out` is a new at::Tensor that the
+    // returned `Tensor` owns (tch frees it with `at_free`, i.e. `delete`).
+    let error = unsafe {
+        ffi::grasp_deform_columns(
+            input.as_ptr(),
+            offset.as_ptr(),
+            mask_ptr,
+            geom.as_ptr(),
+            bf16_cols,
+            &mut out,
+        )
+    };
+    if error.is_null() {
+        // SAFETY: see above; a null error means `out` was set.
+        return Ok(unsafe { Tensor::from_ptr(out) });
+    }
+    // SAFETY: a non-null error is a NUL-terminated string the kernel malloc'd for us to free.
+    let message = unsafe { std::ffi::CStr::from_ptr(error) }.to_string_lossy().into_owned();
+    unsafe { ffi::grasp_deform_free_error(error) };
+    Err(NetError::Shape(message))
+}
+
+#[cfg(not(grasp_native_deform))]
+pub(crate) fn columns(
+    _input: &Tensor,
+    _offset: &Tensor,
+    _mask: Option<&Tensor>,
+    _d: &Dims,
+    _g: &ConvGeometry,
+    _bf16_cols: bool,
+) -> Result<Tensor, NetError> {
+    Err(NetError::Config("this build has no fused deformable-conv kernel (no libtorch headers)".into()))
+}
