@@ -22,6 +22,8 @@ pub fn study_base(budget: Budget, work: &Path) -> TrainConfig {
     let mut c = base_config(budget, DatasetKind::Synthetic, work, work, work);
     if budget == Budget::Quick {
         synthetic_data(&mut c.experiment.data, LABEL_STUDY_SYNTH_TRAIN, work);
+        // The study keeps stop 18's schedule (its 224 px runs took 75 minutes; not retrained).
+        c.experiment.schedule.stop_min_epochs = None;
     }
     c
 }
@@ -146,9 +148,11 @@ mod tests {
             assert_eq!(crate::fingerprint(&same), crate::fingerprint(&base));
             assert_eq!(r.config.experiment.data.synth.count, LABEL_STUDY_SYNTH_TRAIN + 200);
         }
-        // And the study's data from the main matrix's by the number of scenes only.
+        // And the study's from the main matrix's by the number of scenes and the patience's
+        // minimum only.
         let mut same = base.clone();
         same.experiment.data = main.experiment.data.clone();
+        same.experiment.schedule.stop_min_epochs = main.experiment.schedule.stop_min_epochs;
         same.experiment.crop.size_px = main.experiment.crop.size_px;
         assert_eq!(crate::fingerprint(&same), crate::fingerprint(&main));
     }

@@ -117,11 +117,15 @@ pub const QUICK_STOP_PATIENCE: usize = 4;
 const QUICK_REAL_EPOCHS: usize = 10;
 /// The full budget's (the paper's 60 epochs, as a cap).
 const FULL_STOP_PATIENCE: usize = 10;
-/// Synthetic scenes that train (and validate) in the quick matrix: the quick preset's 480 of
-/// stop 18 (the paper net 77 % at 112 px there, docs/training.md row S10; 240 scenes at 96 px gave
-/// 57 %). The preset has 960 since stop 19; the matrix keeps 480 until it is retrained (21 runs
-/// at twice the time; docs/training.md, "More steps").
-pub const QUICK_SYNTH_TRAIN: usize = 480;
+/// Synthetic scenes that train (and validate) in the quick matrix: the quick preset's 960 (since
+/// stop 20; 480 in stops 18-19). With 480 the weak variants were still learning at the cap: seed 0
+/// on 400 independent scenes, gauss2d labels 55.0 -> 75.8 %, no GLFF 35.0 -> 57.5 %, the paper
+/// net 78.8 -> 81.5 % with 960 (docs/training.md, "More steps").
+pub const QUICK_SYNTH_TRAIN: usize = 960;
+/// Patience ends a quick synthetic run no sooner than this: the cosine schedule decays over
+/// [`QUICK_EPOCHS`], so runs stopped at epoch 8-9 stopped with the rate still high (gauss2d
+/// seed 2 at 24.5 %, no DCN seed 2 at 56 % in stop 18's matrix). At 9 of 12 it is down to 15 %.
+pub const QUICK_STOP_MIN_EPOCHS: usize = 9;
 /// The label study's training scenes at every size (the matrix's until stop 18), so that its
 /// 224 px runs, 75 minutes on 2 cores, stay comparable across sizes and are not retrained.
 pub const LABEL_STUDY_SYNTH_TRAIN: usize = 240;
@@ -231,6 +235,9 @@ pub fn base_config(
                 Budget::Full => d.synth.count - SYNTH_TEST_SCENES,
             };
             synthetic_data(d, train, work);
+            if budget == Budget::Quick {
+                e.schedule.stop_min_epochs = Some(QUICK_STOP_MIN_EPOCHS);
+            }
         }
         DatasetKind::Cornell => {
             d.path = Some(cornell.to_path_buf());
@@ -336,7 +343,8 @@ mod tests {
                 c.experiment.data.split_seed,
             );
             assert_eq!(test.len(), SYNTH_TEST_SCENES, "{budget:?}");
-            assert!(train.len() >= QUICK_SYNTH_TRAIN, "{budget:?}: {} train", train.len());
+            let scenes = if budget == Budget::Quick { QUICK_SYNTH_TRAIN } else { 800 };
+            assert_eq!(train.len(), scenes, "{budget:?}");
         }
     }
 
@@ -371,13 +379,17 @@ mod tests {
     }
 
     #[test]
-    fn quick_runs_are_112_px_and_the_synthetic_ones_on_480_scenes() {
+    fn quick_runs_are_112_px_and_the_synthetic_ones_on_960_scenes() {
         let p = Path::new("/data");
         for r in runs(Budget::Quick, 1, p, p, p) {
             let e = &r.config.experiment;
             assert_eq!(e.crop.size_px, 112, "{}", r.dataset);
             if r.dataset == DatasetKind::Synthetic {
                 assert_eq!(e.data.synth.count, QUICK_SYNTH_TRAIN + SYNTH_TEST_SCENES);
+                assert_eq!(QUICK_SYNTH_TRAIN, 960);
+                assert_eq!(e.schedule.stop_min_epochs, Some(QUICK_STOP_MIN_EPOCHS));
+            } else {
+                assert_eq!(e.schedule.stop_min_epochs, None, "{}", r.dataset);
             }
         }
     }

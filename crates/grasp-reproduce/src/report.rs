@@ -289,8 +289,9 @@ fn setup_row(out: &mut String, results: &[RunResult], d: DatasetKind) {
         let early = rs.iter().filter(|r| r.stopped_early).count();
         match c.experiment.schedule.stop_patience {
             Some(p) => format!(
-                "{mean:.1} of at most {} (patience {p}; {early} of {} runs converged before the cap)",
+                "{mean:.1} of at most {} (patience {p}{}; {early} of {} runs converged before the cap)",
                 c.experiment.schedule.epochs,
+                c.experiment.schedule.stop_min_epochs.map_or(String::new(), |m| format!(", from epoch {m}")),
                 rs.len()
             ),
             None => c.experiment.schedule.epochs.to_string(),

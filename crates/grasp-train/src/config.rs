@@ -199,6 +199,10 @@ pub struct Schedule {
     /// Stop once `best` (by `select_by`) has not improved for this many epochs: a run's budget
     /// by convergence, `epochs` its cap. `None`: always train `epochs`.
     pub stop_patience: Option<usize>,
+    /// `stop_patience` may end a run only once this many epochs are done: with the cosine
+    /// schedule (which decays over `epochs`) a run stopped early stops with its learning rate
+    /// still high. `None`: from the first epoch.
+    pub stop_min_epochs: Option<usize>,
     /// Stop each epoch after this many batches (smoke tests and benchmarks).
     pub max_batches_per_epoch: Option<usize>,
     pub batch: usize,

@@ -102,6 +102,7 @@ pub(crate) fn config_differences(a: &TrainConfig, b: &TrainConfig) -> Vec<String
         // The budget may grow or shrink: a resumed run trains on, or stops sooner.
         experiment.schedule.epochs = 0;
         experiment.schedule.stop_patience = None;
+        experiment.schedule.stop_min_epochs = None;
         let runtime = Runtime { device: c.runtime.device, ..a.runtime.clone() };
         serde_json::to_value(TrainConfig { experiment, runtime }).unwrap_or_default()
     };

@@ -217,7 +217,7 @@ pub fn train_with(
     let epochs = EpochRunner { cfg, layout: &layout, loader: &train_loader, batches };
     let (mut epochs_done, mut stopped_early) = (st.start_epoch, false);
     for epoch in st.start_epoch..s.epochs {
-        if st.converged(s.stop_patience, epoch) {
+        if epoch >= s.stop_min_epochs.unwrap_or(0) && st.converged(s.stop_patience, epoch) {
             obs.on_message(&format!(
                 "converged: no better `best` in the {} epochs since epoch {}",
                 epoch - st.best_epoch.unwrap_or(0),

@@ -195,3 +195,27 @@ fn a_run_with_stop_patience_ends_once_best_has_not_improved_for_that_many_epochs
     zero.experiment.schedule.stop_patience = Some(0);
     assert!(train(&zero).unwrap_err().to_string().contains("stop_patience"));
 }
+
+/// `stop_min_epochs`: patience ends a run no sooner than that, and then as before.
+#[test]
+fn stop_min_epochs_holds_patience_back_until_that_many_epochs() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut c = tiny(dir.path(), "min", 8);
+    c.experiment.schedule.stop_patience = Some(1);
+    c.experiment.schedule.stop_min_epochs = Some(5);
+    let out = train(&c).unwrap();
+    assert!(out.epochs_completed >= 5, "{} epochs", out.epochs_completed);
+    let log = grasp_train::log::read(&dir.path().join("min/log.jsonl")).unwrap();
+    let last_best = log.iter().filter(|r| r.best).map(|r| r.epoch).max().unwrap();
+    // Stopped early exactly when the patience rule holds at an epoch past the minimum.
+    assert_eq!(out.stopped_early, out.epochs_completed < 8);
+    if out.stopped_early {
+        assert!(out.epochs_completed == 5 || out.epochs_completed == last_best + 1, "{log:?}");
+    }
+    for (min, patience) in [(9, Some(1)), (3, None)] {
+        let mut bad = tiny(dir.path(), &format!("bad{min}"), 8);
+        bad.experiment.schedule.stop_patience = patience;
+        bad.experiment.schedule.stop_min_epochs = Some(min);
+        assert!(train(&bad).unwrap_err().to_string().contains("stop_min_epochs"));
+    }
+}

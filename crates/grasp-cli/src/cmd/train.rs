@@ -47,6 +47,10 @@ pub struct Args {
     /// Stop when `best` has not improved for N epochs (a budget by convergence).
     #[arg(long, value_name = "N")]
     pub stop_patience: Option<usize>,
+    /// --stop-patience ends a run only once N epochs are done (with the cosine schedule: not
+    /// while the learning rate is still high).
+    #[arg(long, value_name = "N")]
+    pub stop_min_epochs: Option<usize>,
     #[arg(long)]
     pub batch: Option<usize>,
     #[arg(long)]

@@ -37,6 +37,9 @@ pub(super) struct ConfigFile {
     /// by convergence, `epochs` its cap. `None`: always train `epochs`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     stop_patience: Option<usize>,
+    /// `stop_patience` ends a run only once this many epochs are done (`None`: from the first).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    stop_min_epochs: Option<usize>,
     batch: usize,
     lr: f64,
     /// ReduceLROnPlateau on the validation loss: factor and patience (epochs).
@@ -94,6 +97,7 @@ impl TryFrom<TrainConfig> for ConfigFile {
             sigma_a: e.sigma_a,
             epochs: s.epochs,
             stop_patience: s.stop_patience,
+            stop_min_epochs: s.stop_min_epochs,
             batch: s.batch,
             lr: s.lr,
             lr_factor: s.lr_factor,
@@ -133,6 +137,7 @@ impl TryFrom<ConfigFile> for TrainConfig {
         let schedule = Schedule {
             epochs: f.epochs,
             stop_patience: f.stop_patience,
+            stop_min_epochs: f.stop_min_epochs,
             max_batches_per_epoch: f.max_batches_per_epoch,
             batch: f.batch,
             lr: f.lr,

@@ -28,6 +28,7 @@ impl TrainConfig {
         let schedule = Schedule {
             epochs: 60,
             stop_patience: None,
+            stop_min_epochs: None,
             max_batches_per_epoch: None,
             batch: 8,
             lr: 1e-3,

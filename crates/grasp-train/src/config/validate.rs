@@ -24,6 +24,14 @@ impl Experiment {
         if s.stop_patience == Some(0) {
             return bad("stop_patience must be at least 1 epoch".into());
         }
+        if let Some(m) = s.stop_min_epochs {
+            if s.stop_patience.is_none() || m > s.epochs {
+                return bad(format!(
+                    "stop_min_epochs ({m}) needs stop_patience and at most `epochs` ({})",
+                    s.epochs
+                ));
+            }
+        }
         if !(s.lr.is_finite() && s.lr > 0.0) {
             return bad(format!("the learning rate must be a positive number, got {}", s.lr));
         }

@@ -86,6 +86,9 @@ fn set_schedule(a: &Args, s: &mut grasp_train::Schedule) -> Result<()> {
     if a.stop_patience.is_some() {
         s.stop_patience = a.stop_patience;
     }
+    if a.stop_min_epochs.is_some() {
+        s.stop_min_epochs = a.stop_min_epochs;
+    }
     set(&mut s.batch, a.batch);
     set(&mut s.lr, a.lr);
     set(&mut s.lr_schedule, a.lr_schedule);
