@@ -1,7 +1,8 @@
 //! Where the paper net's training step goes: forward+backward of GR-ConvNet, the paper net, and
 //! the paper net without each of its parts (deformable conv, GLFF, multi-scale heads), interleaved
 //! pass by pass, with each variant's multiply-adds and its time per multiply-add relative to
-//! GR-ConvNet's. Prints one JSON line per variant.
+//! GR-ConvNet's; `paper_tensor_ops` is the paper net with the deformable conv sampled by tensor
+//! ops instead of the fused kernel (`deform::with_sampler`). Prints one JSON line per variant.
 //!
 //! `cargo run --release -p grasp-net --example paper_cost -- [SIZE] [BATCH] [ROUNDS]`
 use grasp_net::{build, try_mult_adds, NetConfig};
@@ -16,6 +17,7 @@ fn main() {
     let variants = [
         ("grconvnet", NetConfig::grconvnet(4)),
         ("paper", paper.clone()),
+        ("paper_tensor_ops", paper.clone()),
         ("paper_no_deform", NetConfig { deformable: false, ..paper.clone() }),
         ("paper_no_glff", NetConfig { glff: false, ..paper.clone() }),
         ("paper_one_scale", NetConfig { multi_scale: false, ..paper.clone() }),
@@ -47,7 +49,11 @@ fn main() {
     for round in 0..=rounds {
         for (i, (_, vs, net, _)) in nets.iter().enumerate() {
             let t = Instant::now();
-            step(net.as_ref());
+            if nets[i].0 == "paper_tensor_ops" {
+                grasp_net::deform::with_sampler(grasp_net::deform::Sampler::TensorOps, || step(net.as_ref()));
+            } else {
+                step(net.as_ref());
+            }
             if round > 0 {
                 ms[i].push(t.elapsed().as_secs_f64() * 1e3);
             }

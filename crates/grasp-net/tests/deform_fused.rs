@@ -146,3 +146,25 @@ fn fused_kernel_matches_tensor_ops_in_bf16() {
     let case = case(Kind::BFloat16, [2, 64, 16, 12, 12, 3], g, 1, true, true, 0.8, false).unwrap();
     assert_same(&case, [true, true, true], 2e-2).unwrap();
 }
+
+/// `with_sampler` makes `Sampler::Auto` mean tensor ops on this thread only while it runs: the
+/// result equals the tensor-op form's to the last bit, and the fused kernel's afterwards.
+#[test]
+fn with_sampler_switches_auto_for_the_closure_only() {
+    use grasp_net::deform::with_sampler;
+    tch::manual_seed(5);
+    let case =
+        case(Kind::Float, [1, 8, 4, 7, 7, 3], ConvGeometry::square(1, 1, 1), 1, false, true, 1.0, false)
+            .unwrap();
+    let run = |s: Sampler| {
+        let b = Some(&case.bias);
+        deform_conv2d_sampled(&case.x, &case.offset, &case.weight, b, None, &case.geometry, s).unwrap()
+    };
+    let reference = run(Sampler::TensorOps);
+    let fused = run(Sampler::Auto);
+    // The two forms round differently here (fixed seed), so equality tells them apart.
+    assert!(!fused.equal(&reference));
+    let forced = with_sampler(Sampler::TensorOps, || run(Sampler::Auto));
+    assert!(forced.equal(&reference));
+    assert!(run(Sampler::Auto).equal(&fused));
+}

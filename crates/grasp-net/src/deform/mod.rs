@@ -6,5 +6,5 @@ mod op;
 mod sample;
 
 pub use layer::{DeformConfig, DeformConv2d};
-pub use native::{cpu_sampler, fused_kernel_built, SAMPLER_ENV};
+pub use native::{cpu_sampler, fused_kernel_built, with_sampler, SAMPLER_ENV};
 pub use op::{deform_conv2d, deform_conv2d_sampled, ConvGeometry, Sampler};

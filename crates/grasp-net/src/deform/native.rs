@@ -4,7 +4,7 @@
 //! `grasp_native_deform`); without it, or on CUDA, the tensor-op form runs.
 use tch::{Device, Kind, Tensor};
 
-use super::op::ConvGeometry;
+use super::op::{ConvGeometry, Sampler};
 use super::sample::Dims;
 use crate::error::NetError;
 
@@ -30,9 +30,6 @@ mod ffi {
 /// Set to `tensor-ops` to run the tensor-op form everywhere ([`Sampler::Auto`] then means
 /// [`Sampler::TensorOps`]): for racing whole training steps with and without the kernel in one
 /// binary (docs/speed.md), and as a way around the kernel should it ever misbehave.
-///
-/// [`Sampler::Auto`]: super::Sampler::Auto
-/// [`Sampler::TensorOps`]: super::Sampler::TensorOps
 pub const SAMPLER_ENV: &str = "GRASP_DEFORM_SAMPLER";
 
 /// Whether [`SAMPLER_ENV`] leaves the fused kernel on (read once per process). Any value other
@@ -47,6 +44,28 @@ pub(crate) fn enabled() -> bool {
             true
         }
     })
+}
+
+std::thread_local! {
+    static FORCED: std::cell::Cell<Option<Sampler>> = const { std::cell::Cell::new(None) };
+}
+
+/// Runs `f` with every [`Sampler::Auto`] call on this thread sampled by `sampler` instead: for
+/// racing whole networks with and without the kernel pass by pass in one process
+/// (`examples/paper_cost.rs`). A backward pass runs what its forward recorded.
+pub fn with_sampler<R>(sampler: Sampler, f: impl FnOnce() -> R) -> R {
+    let before = FORCED.with(|c| c.replace(Some(sampler)));
+    let out = f();
+    FORCED.with(|c| c.set(before));
+    out
+}
+
+/// What [`Sampler::Auto`] means on this thread just now ([`with_sampler`]).
+pub(crate) fn resolve(sampler: Sampler) -> Sampler {
+    match sampler {
+        Sampler::Auto => FORCED.with(|c| c.get()).unwrap_or(Sampler::Auto),
+        other => other,
+    }
 }
 
 /// Whether this build has the fused kernel (`build/native.rs` found libtorch's headers).

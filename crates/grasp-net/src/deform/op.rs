@@ -181,8 +181,9 @@ fn chunk_output(
     s: &Sampling,
 ) -> Result<Tensor, NetError> {
     let (d, pos_kind) = (&s.d, s.pos_kind);
-    let fused =
-        s.sampler == Sampler::Auto && native::enabled() && native::available(input.device(), pos_kind);
+    let fused = native::resolve(s.sampler) == Sampler::Auto
+        && native::enabled()
+        && native::available(input.device(), pos_kind);
     let cols = if fused {
         let mask = mask.map(|m| m.to_kind(pos_kind));
         // bf16 columns straight from the kernel: no f32 copy of them (nor of their gradient).
