@@ -2,13 +2,13 @@
 // hand-written backward, registered as a libtorch autograd function.
 //
 // Why C++: tch has no custom autograd function, and the same sampling written as tensor ops
-// (`src/deform/sample.rs`: corner rows and weights, then `embedding_bag`) spends more time in
-// `embedding_bag`'s sorting backward and its temporaries than in the matmul (docs/speed.md). Here
-// every sample is the weighted sum of four contiguous channel rows of the channels-last input, and
-// the backward is three plain loops: the input gradient scattered per channel block (so threads
-// never write the same element), and the offset and mask gradients from four dot products per
-// sample. The semantics are exactly those of `sample.rs` (torchvision's), NaN offsets included; the
-// Rust tests hold the two against each other and against the torchvision fixture.
+// (`src/deform/sample.rs`: corner rows and weights, then `embedding_bag`) spent 40 % of the op in
+// `embedding_bag` and its sorting backward, besides its temporaries (docs/speed.md). Here every
+// sample is the weighted sum of four contiguous channel rows of the channels-last input, and the
+// backward is one pass over the column gradient: four dot products per sample (the offset and
+// mask gradients) and four scaled adds into the input gradient. The semantics are exactly those of
+// `sample.rs` (torchvision's), NaN offsets included; the Rust tests (`tests/deform_fused.rs`) hold
+// the two against each other, and the torchvision fixture holds both.
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
 #include <torch/csrc/autograd/custom_function.h>
@@ -54,8 +54,8 @@ struct Point {
 // `off` points at the sample's (dy, dx) pair and `mask` at its mask value (or is null); `in` is
 // the group's first channel of the channels-last input, `zeros` a row of `cg` zeros.
 template <typename T>
-inline GRASP_INLINE Point<T> point(const Dims& d, const T* off, const T* mask, const T* in, const T* zeros, int64_t n,
-                      int64_t k, int64_t i, int64_t j) {
+inline GRASP_INLINE Point<T> point(const Dims& d, const T* off, const T* mask, const T* in, const T* zeros,
+                                   int64_t n, int64_t k, int64_t i, int64_t j) {
   Point<T> p;
   const int64_t a = k / d.kw, b = k % d.kw;
   const T y = off[0] + T(i * d.sh - d.ph + a * d.dh);
@@ -112,13 +112,14 @@ inline GRASP_INLINE void store(uint16_t* p, int64_t c, float v) {
   p[c] = uint16_t(u >> 16);
 }
 
-// Calls `f(p, col, at)` for every sampling point of output rows [begin, end) of n * Ho + i, in
+// Calls `f(p, col, at, g)` for every sampling point of output rows [begin, end) of n * Ho + i, in
 // memory order: `col` is the offset of its `cg` values in the columns [N * L, K * C] (column
-// k * C + c), `at` its index in the channels-last mask (twice that in the offset).
+// k * C + c), `at` its index in the channels-last mask (twice that in the offset), `g` its offset
+// group.
 template <typename T, typename F>
 inline GRASP_INLINE void for_each_point(const Dims& d, const T* in, const T* offset,
-                                                          const T* mask, const T* zeros, int64_t begin,
-                                                          int64_t end, F&& f) {
+                                        const T* mask, const T* zeros, int64_t begin,
+                                        int64_t end, F&& f) {
   const int64_t cg = d.cg();
   for (int64_t r = begin; r < end; ++r) {
     const int64_t n = r / d.ho, i = r % d.ho;
@@ -139,7 +140,7 @@ inline GRASP_INLINE void for_each_point(const Dims& d, const T* in, const T* off
 // Columns of output rows [begin, end).
 template <typename T, typename C>
 inline GRASP_INLINE void forward_rows(const Dims& d, const T* in, const T* offset,
-                                                        const T* mask, C* cols, int64_t begin, int64_t end) {
+                                      const T* mask, C* cols, int64_t begin, int64_t end) {
   const int64_t cg = d.cg();
   std::vector<T> zeros(cg, T(0));
   for_each_point(d, in, offset, mask, zeros.data(), begin, end,
@@ -170,8 +171,8 @@ struct Grads {
 // scaled adds into the corner rows' input gradient.
 template <typename T, typename C>
 inline GRASP_INLINE void backward_rows(const Dims& d, const T* in, const T* offset,
-                                                         const T* mask, const C* gcols, Grads<T> out,
-                                                         int64_t begin, int64_t end) {
+                                       const T* mask, const C* gcols, Grads<T> out,
+                                       int64_t begin, int64_t end) {
   const int64_t cg = d.cg();
   std::vector<T> zeros(cg, T(0)), trash(cg, T(0));
   for_each_point(d, in, offset, mask, zeros.data(), begin, end,
@@ -387,7 +388,8 @@ char* grasp_deform_columns(const at::Tensor* input, const at::Tensor* offset, co
     const auto kind = input->scalar_type();
     TORCH_CHECK(kind == at::kFloat || kind == at::kDouble, "deform columns: input must be f32 or f64, got ",
                 kind);
-    TORCH_CHECK(input->device().is_cpu(), "deform columns: the fused kernel runs on the CPU only");
+    TORCH_CHECK(input->device().is_cpu() && offset->device().is_cpu() && (!mask || mask->device().is_cpu()),
+                "deform columns: the fused kernel runs on the CPU only");
     TORCH_CHECK(offset->scalar_type() == kind && (!mask || mask->scalar_type() == kind),
                 "deform columns: offset and mask must have the input's kind");
     TORCH_CHECK(!bf16_cols || kind == at::kFloat, "deform columns: bf16 columns need f32 input");
