@@ -4,7 +4,10 @@
 //! GR-ConvNet's; `paper_tensor_ops` is the paper net with the deformable conv sampled by tensor
 //! ops instead of the fused kernel (`deform::with_sampler`). Prints one JSON line per variant.
 //!
-//! `cargo run --release -p grasp-net --example paper_cost -- [SIZE] [BATCH] [ROUNDS]`
+//! KIND `bf16` runs every net and its input in bf16 (the weights cast, as bf16 training's
+//! forward and backward run; no fp32 master copy here).
+//!
+//! `cargo run --release -p grasp-net --example paper_cost -- [SIZE] [BATCH] [ROUNDS] [f32|bf16]`
 use grasp_net::{build, try_mult_adds, NetConfig};
 use std::time::Instant;
 use tch::{nn, Device, Kind, Tensor};
@@ -12,6 +15,11 @@ use tch::{nn, Device, Kind, Tensor};
 fn main() {
     let arg = |i: usize, d: i64| std::env::args().nth(i).and_then(|a| a.parse().ok()).unwrap_or(d);
     let (size, batch, rounds) = (arg(1, 112), arg(2, 4), arg(3, 5) as usize);
+    let kind = match std::env::args().nth(4).as_deref() {
+        None | Some("f32") => Kind::Float,
+        Some("bf16") => Kind::BFloat16,
+        Some(other) => panic!("KIND must be f32 or bf16, got {other:?}"),
+    };
     tch::set_num_threads(2);
     let paper = NetConfig::paper(4);
     let variants = [
@@ -22,15 +30,15 @@ fn main() {
         ("paper_no_glff", NetConfig { glff: false, ..paper.clone() }),
         ("paper_one_scale", NetConfig { multi_scale: false, ..paper.clone() }),
     ];
-    let x = grasp_net::layers::to_channels_last(&Tensor::rand(
-        [batch, 4, size, size],
-        (Kind::Float, Device::Cpu),
-    ));
+    let x = grasp_net::layers::to_channels_last(&Tensor::rand([batch, 4, size, size], (kind, Device::Cpu)));
     let nets: Vec<_> = variants
         .iter()
         .map(|(name, cfg)| {
-            let vs = nn::VarStore::new(Device::Cpu);
+            let mut vs = nn::VarStore::new(Device::Cpu);
             let net = build(&vs.root(), cfg);
+            if kind == Kind::BFloat16 {
+                vs.bfloat16();
+            }
             (*name, vs, net, try_mult_adds(cfg, size).unwrap())
         })
         .collect();

@@ -1,5 +1,6 @@
-//! The paper's grasp network on libtorch (`tch`): deformable convolution built from tensor ops,
-//! GFAB and LFEB fusion blocks, multi-scale heads and loss, and the GR-ConvNet baseline.
+//! The paper's grasp network on libtorch (`tch`): deformable convolution (its sampling a fused C++
+//! kernel on the CPU, tensor ops on CUDA), GFAB and LFEB fusion blocks, multi-scale heads and
+//! loss, and the GR-ConvNet baseline.
 //!
 //! # Using it
 //! ```no_run

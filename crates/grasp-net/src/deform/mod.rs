@@ -1,4 +1,5 @@
-//! Deformable convolution (DCNv1 / DCNv2) from tensor ops, its layer, and the torchvision check.
+//! Deformable convolution (DCNv1 / DCNv2): the op (a fused CPU kernel for its sampling, tensor ops
+//! elsewhere), its layer, and the torchvision check.
 pub mod fixtures;
 mod layer;
 mod native;

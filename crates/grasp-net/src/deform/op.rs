@@ -1,7 +1,9 @@
-//! The deformable convolution itself (DCNv1, and DCNv2 with a mask), as tensor operations.
+//! The deformable convolution itself (DCNv1, and DCNv2 with a mask): im2col columns sampled at
+//! the offsets, times the flattened weight.
 //!
-//! Written as gathers and a matmul (im2col style) so that autograd gives every gradient and the
-//! same code runs on CPU and CUDA. Matches `torchvision.ops.deform_conv2d`: the offset tensor holds,
+//! The columns come from the fused CPU kernel (`native.rs`, `csrc/deform_columns.cpp`) where it
+//! runs, else from tensor ops (`sample.rs`: gathers whose gradients autograd derives, on any
+//! device); the matmul is always tch's. Matches `torchvision.ops.deform_conv2d`: the offset tensor holds,
 //! per offset group and per kernel point `k` (row-major over the kernel), a `(dy, dx)` pair at
 //! channels `2k, 2k + 1`; a sample's value is the bilinear interpolation of its four neighbours,
 //! each neighbour outside the image counting as zero.
