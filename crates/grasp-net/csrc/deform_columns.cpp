@@ -180,37 +180,27 @@ inline GRASP_INLINE void backward_rows(const Dims& d, const T* in, const T* offs
     const C* gc = gcols + col;
     const T *r0 = p.row[0], *r1 = p.row[1], *r2 = p.row[2], *r3 = p.row[3];
     T s0 = 0, s1 = 0, s2 = 0, s3 = 0;
-    if (out.input) {
-      // Outside corners (weight 0 in the forward) add into a scratch row.
-      T* gi[4];
-      T w[4];
-      for (int q = 0; q < 4; ++q) {
-        const bool inside = p.pixel[q] >= 0;
-        gi[q] = inside ? out.input + p.pixel[q] * d.c + g * cg : trash.data();
-        w[q] = inside ? p.bilinear[q] * p.m : T(0);
-      }
-      T *g0 = gi[0], *g1 = gi[1], *g2 = gi[2], *g3 = gi[3];
+    // Outside corners (weight 0 in the forward), and every corner when no input gradient is
+    // wanted, add into a scratch row: one loop for every case.
+    T* gi[4];
+    T w[4];
+    for (int q = 0; q < 4; ++q) {
+      const bool inside = out.input && p.pixel[q] >= 0;
+      gi[q] = inside ? out.input + p.pixel[q] * d.c + g * cg : trash.data();
+      w[q] = inside ? p.bilinear[q] * p.m : T(0);
+    }
+    T *g0 = gi[0], *g1 = gi[1], *g2 = gi[2], *g3 = gi[3];
 #pragma omp simd reduction(+ : s0, s1, s2, s3)
-      for (int64_t c = 0; c < cg; ++c) {
-        const T v = load(gc, c);
-        s0 += v * r0[c];
-        s1 += v * r1[c];
-        s2 += v * r2[c];
-        s3 += v * r3[c];
-        g0[c] += w[0] * v;
-        g1[c] += w[1] * v;
-        g2[c] += w[2] * v;
-        g3[c] += w[3] * v;
-      }
-    } else {
-#pragma omp simd reduction(+ : s0, s1, s2, s3)
-      for (int64_t c = 0; c < cg; ++c) {
-        const T v = load(gc, c);
-        s0 += v * r0[c];
-        s1 += v * r1[c];
-        s2 += v * r2[c];
-        s3 += v * r3[c];
-      }
+    for (int64_t c = 0; c < cg; ++c) {
+      const T v = load(gc, c);
+      s0 += v * r0[c];
+      s1 += v * r1[c];
+      s2 += v * r2[c];
+      s3 += v * r3[c];
+      g0[c] += w[0] * v;
+      g1[c] += w[1] * v;
+      g2[c] += w[2] * v;
+      g3[c] += w[3] * v;
     }
     if (out.offset) {
       out.offset[2 * at] = p.m * (-p.hx * s0 - p.lx * s1 + p.hx * s2 + p.lx * s3);
