@@ -7,7 +7,7 @@
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use grasp_net::deform::{deform_conv2d, ConvGeometry};
+use grasp_net::deform::{deform_conv2d_sampled, ConvGeometry, Sampler};
 use tch::{Device, Kind, Tensor};
 
 /// Inference at 224 (batch 1, S/4 = 56); training at 224 (batch 1 and 4) and 112 (batch 8).
@@ -33,9 +33,16 @@ fn deform_vs_conv(c: &mut Criterion) {
         let name = if train { "forward+backward" } else { "forward" };
         let mut group = c.benchmark_group(format!("[{n}, 128, {s}, {s}] {name}"));
         group.sample_size(10).warm_up_time(Duration::from_secs(1)).measurement_time(Duration::from_secs(3));
-        group.bench_function("deform_conv2d", |bench| {
-            bench.iter(|| pass(deform_conv2d(&x, &offset, &w, Some(&b), None, &g).unwrap()))
-        });
+        // The fused kernel (the default on the CPU) and the tensor-op form it replaced.
+        for (name, sampler) in
+            [("deform_conv2d", Sampler::Auto), ("deform_conv2d tensor ops", Sampler::TensorOps)]
+        {
+            group.bench_function(name, |bench| {
+                bench.iter(|| {
+                    pass(deform_conv2d_sampled(&x, &offset, &w, Some(&b), None, &g, sampler).unwrap())
+                })
+            });
+        }
         group.bench_function("conv2d", |bench| {
             bench.iter(|| pass(x.conv2d(&w, Some(&b), [1, 1], [1, 1], [1, 1], 1)))
         });
