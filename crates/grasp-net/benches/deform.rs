@@ -1,7 +1,8 @@
-//! `deform_conv2d` against `conv2d` of the same shape, forward and forward+backward, at the paper
-//! net's shapes (128 channels, 3x3): one criterion group per shape and pass, so both sides appear
-//! side by side. The machine is shared: compare the two sides of one group only, and prefer
-//! `examples/deform_vs_conv.rs` (the two interleaved pass by pass, as ratios) for figures.
+//! `deform_conv2d` (the fused kernel, and the tensor-op form) against `conv2d` of the same shape,
+//! forward and forward+backward, at the paper net's shapes (128 channels, 3x3): one criterion
+//! group per shape and pass, so the sides appear together. The machine is shared: compare the
+//! sides of one group only, and prefer `examples/deform_vs_conv.rs` (the three interleaved pass by
+//! pass, as ratios) for figures.
 //!
 //! `cargo bench -p grasp-net --bench deform`
 use std::time::Duration;
