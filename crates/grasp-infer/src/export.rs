@@ -72,13 +72,10 @@ pub fn export(checkpoint: &Path, out: &Path) -> Result<ExportInfo> {
     let example = Tensor::zeros(shape, (Kind::Float, Device::Cpu));
     let names = output_channels(&model.forward(&example));
     let mut closure = |inputs: &[Tensor]| vec![full_scale_stack(&model.forward(&inputs[0]))];
-    // The deformable conv's fused CPU kernel is opaque to the tracer (its loops record nothing:
-    // the traced module would replay the example's columns as constants), so the trace samples
-    // with tensor ops, which it records op by op.
-    let module = grasp_net::deform::with_sampler(grasp_net::deform::Sampler::TensorOps, || {
-        tch::no_grad(|| {
-            CModule::create_by_tracing("GraspNet", "forward", &[example.shallow_clone()], &mut closure)
-        })
+    // Under the tracer the deformable conv samples with tensor ops, which it records op by op
+    // (its fused CPU kernel would be replayed as constants: grasp-net's `deform::native`).
+    let module = tch::no_grad(|| {
+        CModule::create_by_tracing("GraspNet", "forward", &[example.shallow_clone()], &mut closure)
     })?;
     crate::files::write_via_temp(out, |tmp| module.save(tmp).map_err(InferError::from), |_| {})?;
     let info = ExportInfo {

@@ -12,6 +12,7 @@
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
 #include <torch/csrc/autograd/custom_function.h>
+#include <torch/csrc/jit/frontend/tracer.h>
 
 #include <algorithm>
 #include <cmath>
@@ -398,5 +399,10 @@ char* grasp_deform_columns(const at::Tensor* input, const at::Tensor* offset, co
 }
 
 void grasp_deform_free_error(char* message) { std::free(message); }
+
+// Whether the JIT tracer is recording on this thread: the kernel's loops are opaque to it (a
+// traced module would replay the example's columns as constants), so the caller samples with
+// tensor ops, which the tracer records op by op.
+bool grasp_deform_tracing() { return torch::jit::tracer::isTracing(); }
 
 }  // extern "C"

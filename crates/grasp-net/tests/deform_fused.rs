@@ -168,3 +168,33 @@ fn with_sampler_switches_auto_for_the_closure_only() {
     assert!(forced.equal(&reference));
     assert!(run(Sampler::Auto).equal(&fused));
 }
+
+/// Under the JIT tracer the op samples with tensor ops: the traced module computes from its
+/// inputs (a second input and offset give the eager result), not from the example's columns,
+/// which is what the fused kernel's opaque loops would have left it.
+#[test]
+fn a_traced_deform_conv_recomputes_its_columns() {
+    tch::manual_seed(9);
+    let make = || {
+        case(Kind::Float, [1, 8, 4, 7, 7, 3], ConvGeometry::square(1, 1, 1), 1, false, true, 1.0, false)
+            .unwrap()
+    };
+    let (example, other) = (make(), make());
+    let (weight, bias, g) = (example.weight.shallow_clone(), example.bias.shallow_clone(), example.geometry);
+    let eager = |x: &Tensor, o: &Tensor| {
+        deform_conv2d_sampled(x, o, &weight, Some(&bias), None, &g, Sampler::Auto).unwrap()
+    };
+    let mut closure = |inputs: &[Tensor]| vec![eager(&inputs[0], &inputs[1])];
+    let module = tch::no_grad(|| {
+        tch::CModule::create_by_tracing(
+            "Deform",
+            "forward",
+            &[example.x.shallow_clone(), example.offset.shallow_clone()],
+            &mut closure,
+        )
+    })
+    .unwrap();
+    let traced = tch::no_grad(|| module.forward_ts(&[&other.x, &other.offset])).unwrap();
+    let reference = tch::no_grad(|| eager(&other.x, &other.offset));
+    assert!(rel_error(&traced, &reference) < 1e-5, "{}", rel_error(&traced, &reference));
+}

@@ -24,6 +24,7 @@ mod ffi {
             out: *mut *mut C_tensor,
         ) -> *mut c_char;
         pub fn grasp_deform_free_error(message: *mut c_char);
+        pub fn grasp_deform_tracing() -> bool;
     }
 }
 
@@ -34,7 +35,7 @@ pub const SAMPLER_ENV: &str = "GRASP_DEFORM_SAMPLER";
 
 /// Whether [`SAMPLER_ENV`] leaves the fused kernel on (read once per process). Any value other
 /// than `auto` or `tensor-ops` is reported once on stderr and treated as `auto`.
-pub(crate) fn enabled() -> bool {
+fn enabled() -> bool {
     static ENABLED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     *ENABLED.get_or_init(|| match std::env::var(SAMPLER_ENV).as_deref() {
         Err(_) | Ok("auto") | Ok("") => true,
@@ -61,7 +62,7 @@ pub fn with_sampler<R>(sampler: Sampler, f: impl FnOnce() -> R) -> R {
 }
 
 /// What [`Sampler::Auto`] means on this thread just now ([`with_sampler`]).
-pub(crate) fn resolve(sampler: Sampler) -> Sampler {
+fn resolve(sampler: Sampler) -> Sampler {
     match sampler {
         Sampler::Auto => FORCED.with(|c| c.get()).unwrap_or(Sampler::Auto),
         other => other,
@@ -82,15 +83,37 @@ pub fn cpu_sampler() -> &'static str {
     }
 }
 
-/// Whether this build has the fused kernel and it can run on `device` with `kind` inputs.
-pub(crate) fn available(device: Device, kind: Kind) -> bool {
-    fused_kernel_built() && device == Device::Cpu && matches!(kind, Kind::Float | Kind::Double)
+/// Whether a call asking for `sampler` on `device`, sampling in `kind`, runs the fused kernel: the
+/// one place that decides. It needs [`Sampler::Auto`] (after [`with_sampler`]), the kernel built
+/// and enabled ([`SAMPLER_ENV`]), the CPU, f32 or f64 positions, and no JIT tracer recording.
+pub(crate) fn use_kernel(sampler: Sampler, device: Device, kind: Kind) -> bool {
+    resolve(sampler) == Sampler::Auto
+        && fused_kernel_built()
+        && enabled()
+        && device == Device::Cpu
+        && matches!(kind, Kind::Float | Kind::Double)
+        && !tracing()
+}
+
+/// Whether the JIT tracer records on this thread (`CModule::create_by_tracing`, `grasp export`):
+/// the kernel's loops are opaque to it (the traced module would replay the example's columns as
+/// constants), while the tensor-op form is recorded op by op.
+#[cfg(grasp_native_deform)]
+#[allow(unsafe_code)]
+fn tracing() -> bool {
+    // SAFETY: a C function of no arguments that reads the tracer's thread-local state.
+    unsafe { ffi::grasp_deform_tracing() }
+}
+
+#[cfg(not(grasp_native_deform))]
+fn tracing() -> bool {
+    false
 }
 
 /// The im2col columns `[n * Ho * Wo, K * C]` of `input` sampled at `offset` (weighted by `mask`),
 /// tracked by autograd, in the inputs' kind or, with `bf16_cols` (f32 inputs), in bf16 for a bf16
 /// matmul. `input`, `offset` and `mask` must share a kind (f32 or f64) and lie on the CPU
-/// ([`available`]); the shapes are those `op::check_shapes` accepted.
+/// ([`use_kernel`]); the shapes are those `op::check_shapes` accepted.
 #[cfg(grasp_native_deform)]
 #[allow(unsafe_code)] // the FFI call into the kernel and the ownership of its result
 pub(crate) fn columns(

@@ -183,10 +183,7 @@ fn chunk_output(
     s: &Sampling,
 ) -> Result<Tensor, NetError> {
     let (d, pos_kind) = (&s.d, s.pos_kind);
-    let fused = native::resolve(s.sampler) == Sampler::Auto
-        && native::enabled()
-        && native::available(input.device(), pos_kind);
-    let cols = if fused {
+    let cols = if native::use_kernel(s.sampler, input.device(), pos_kind) {
         let mask = mask.map(|m| m.to_kind(pos_kind));
         // bf16 columns straight from the kernel: no f32 copy of them (nor of their gradient).
         let bf16 = input.kind() == Kind::BFloat16 && pos_kind == Kind::Float;
