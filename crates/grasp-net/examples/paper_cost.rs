@@ -7,6 +7,9 @@
 //! KIND `bf16` runs every net and its input in bf16 (the weights cast, as bf16 training's
 //! forward and backward run; no fp32 master copy here).
 //!
+//! Env `VARIANTS=paper,grconvnet` runs only those (in the table's order; the ratio is then to the
+//! first one run): for profiling one net under `perf`.
+//!
 //! `cargo run --release -p grasp-net --example paper_cost -- [SIZE] [BATCH] [ROUNDS] [f32|bf16]`
 use grasp_net::{build, try_mult_adds, NetConfig};
 use std::time::Instant;
@@ -30,6 +33,10 @@ fn main() {
         ("paper_no_glff", NetConfig { glff: false, ..paper.clone() }),
         ("paper_one_scale", NetConfig { multi_scale: false, ..paper.clone() }),
     ];
+    let wanted = std::env::var("VARIANTS").ok();
+    let wanted = |name: &str| wanted.as_deref().is_none_or(|w| w.split(',').any(|v| v == name));
+    let variants: Vec<_> = variants.into_iter().filter(|(name, _)| wanted(name)).collect();
+    assert!(!variants.is_empty(), "VARIANTS names none of the variants");
     let x = grasp_net::layers::to_channels_last(&Tensor::rand([batch, 4, size, size], (kind, Device::Cpu)));
     let nets: Vec<_> = variants
         .iter()
