@@ -61,6 +61,8 @@ enum Command {
 }
 
 fn main() -> anyhow::Result<()> {
+    // Before any tensor: freed activations stay in the heap for the next step (grasp-net's alloc).
+    grasp_net::alloc::keep_freed_memory();
     let cli = Cli::parse();
     match cli.command {
         Command::Doctor(a) => cmd::doctor::run(a),

@@ -7,6 +7,7 @@
 //! KIND `bf16` runs every net and its input in bf16 (the weights cast, as bf16 training's
 //! forward and backward run; no fp32 master copy here).
 //!
+//! Env `GRASP_MALLOC=default` skips `alloc::keep_freed_memory` (for racing it).
 //! Env `VARIANTS=paper,grconvnet` runs only those (in the table's order; the ratio is then to the
 //! first one run): for profiling one net under `perf`.
 //!
@@ -23,6 +24,10 @@ fn main() {
         Some("bf16") => Kind::BFloat16,
         Some(other) => panic!("KIND must be f32 or bf16, got {other:?}"),
     };
+    // As `grasp` runs (grasp-net's alloc); `GRASP_MALLOC=default` leaves glibc's defaults.
+    if std::env::var("GRASP_MALLOC").as_deref() != Ok("default") {
+        assert!(grasp_net::alloc::keep_freed_memory());
+    }
     tch::set_num_threads(2);
     let paper = NetConfig::paper(4);
     let variants = [

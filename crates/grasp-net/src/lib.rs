@@ -52,6 +52,7 @@
 //! [`InferenceModel`] folds every BN into its conv, stores weights and activations channels-last
 //! and can run in bf16; its fp32 outputs equal the training graph's in eval mode within 1e-4.
 
+pub mod alloc;
 pub mod bench;
 pub mod blocks;
 mod config;
