@@ -7,8 +7,9 @@
 //! every time: in a perf profile of the paper net's bf16 step (112 px, batch 8) page clearing and
 //! faults took about 7 % of the samples, more than most of its convolutions. Served from the heap
 //! and kept there, they are reused: 340k page faults fell to 155k and the step's median went from
-//! 283 to 253 ms (a 32 MiB threshold, above every block at that size; 5 interleaved runs; GR-ConvNet's step unchanged, 145 against 144 ms; the figures
-//! and command in docs/speed.md). The cost is that the process keeps its peak heap.
+//! 283 to 253 ms (a 32 MiB threshold, above every block at that size; 5 interleaved runs;
+//! GR-ConvNet's step unchanged, 145 against 144 ms; the figures and command in docs/speed.md).
+//! The cost is that the process keeps its peak heap.
 
 /// Blocks up to this size come from the heap: 1 GiB, above the largest activation of a 224 px
 /// batch of 8 (at 32 MiB those still came mapped: the paper net's fp32 step there took 0.95x the
@@ -16,7 +17,8 @@
 pub const MMAP_THRESHOLD_BYTES: i32 = 1 << 30;
 
 /// Free memory at the top of the heap is never handed back to the OS: -1 disables trimming
-/// (mallopt(3)), where any threshold would hand back a large step's activations once they exceed it.
+/// (mallopt(3)), where any threshold would hand back a large step's activations once they exceed
+/// it.
 pub const TRIM_THRESHOLD_BYTES: i32 = -1;
 
 /// Sets glibc's mmap and trim thresholds (above) for this process; call it once, first thing in
