@@ -1,6 +1,8 @@
 //! `--precision auto`: bf16 mixed precision only where the hardware computes bf16 natively (CUDA,
 //! or a CPU with AVX-512-BF16 or AMX-BF16); fp32 elsewhere, because libtorch emulates bf16 on
-//! other CPUs at about 2.5x the cost of fp32 (measured on a Skylake-class Xeon, issue 13).
+//! other CPUs at about 2.5x the cost of fp32 (measured on a Skylake-class Xeon, issue 13) and
+//! 9-34x on an AVX2-only AMD EPYC (docs/speed.md). A forced `--precision bf16` there is kept, with
+//! a warning in its reason.
 use std::str::FromStr;
 
 use crate::error::NetError;
@@ -61,6 +63,14 @@ impl PrecisionChoice {
             |p: Precision| PrecisionDecision { precision: p, reason: format!("--precision {}", p.name()) };
         match self {
             Self::Fp32 => fixed(Precision::Fp32),
+            // Honoured, but said: on an AVX2-only AMD EPYC emulated bf16 ran inference 12-34x
+            // and training 9x slower than fp32 (docs/speed.md), so a user should know.
+            Self::Bf16 if !device.is_cuda() && cpu_bf16_flags(cpuinfo).is_empty() => PrecisionDecision {
+                precision: Precision::Bf16,
+                reason: "--precision bf16; warning: this CPU has neither avx512_bf16 nor amx_bf16, so \
+                         bf16 is emulated (much slower than fp32; --precision auto would pick fp32)"
+                    .into(),
+            },
             Self::Bf16 => fixed(Precision::Bf16),
             Self::Auto if device.is_cuda() => PrecisionDecision {
                 precision: Precision::Bf16,
@@ -115,7 +125,13 @@ mod tests {
     #[test]
     fn fixed_choices_are_kept_and_names_parse() {
         assert_eq!(PrecisionChoice::Fp32.resolve_with(Device::Cpu, SAPPHIRE).precision, Precision::Fp32);
-        assert_eq!(PrecisionChoice::Bf16.resolve_with(Device::Cpu, SKYLAKE).precision, Precision::Bf16);
+        let forced = PrecisionChoice::Bf16.resolve_with(Device::Cpu, SKYLAKE);
+        assert_eq!(forced.precision, Precision::Bf16);
+        assert!(forced.reason.contains("warning") && forced.reason.contains("emulated"), "{}", forced.reason);
+        for (device, info) in [(Device::Cpu, SAPPHIRE), (Device::Cuda(0), SKYLAKE)] {
+            let native = PrecisionChoice::Bf16.resolve_with(device, info);
+            assert_eq!(native.reason, "--precision bf16", "{device:?}");
+        }
         assert_eq!("AUTO".parse::<PrecisionChoice>().unwrap(), PrecisionChoice::Auto);
         assert!("fp16".parse::<PrecisionChoice>().is_err());
         assert!(cpu_bf16_flags("flags : avx512_bf16x").is_empty());
