@@ -59,40 +59,34 @@ pub fn cpu_bf16_flags(cpuinfo: &str) -> Vec<String> {
 impl PrecisionChoice {
     /// Resolves `auto` for `device` from the CPU flags in `cpuinfo` (the text of `/proc/cpuinfo`).
     pub fn resolve_with(self, device: tch::Device, cpuinfo: &str) -> PrecisionDecision {
-        let fixed =
-            |p: Precision| PrecisionDecision { precision: p, reason: format!("--precision {}", p.name()) };
+        let decision = |precision: Precision, reason: String| PrecisionDecision { precision, reason };
+        let fixed = |p: Precision| decision(p, format!("--precision {}", p.name()));
+        let flags = cpu_bf16_flags(cpuinfo);
+        // The one test of "bf16 would be emulated", for `auto` and for a forced bf16 alike.
+        let emulated = !device.is_cuda() && flags.is_empty();
+        const NO_BF16: &str = "this CPU has neither avx512_bf16 nor amx_bf16, so bf16";
         match self {
             Self::Fp32 => fixed(Precision::Fp32),
             // Honoured, but said: on an AVX2-only AMD EPYC emulated bf16 ran inference 12-34x
             // and training 9x slower than fp32 (docs/speed.md), so a user should know.
-            Self::Bf16 if !device.is_cuda() && cpu_bf16_flags(cpuinfo).is_empty() => PrecisionDecision {
-                precision: Precision::Bf16,
-                reason: "--precision bf16; warning: this CPU has neither avx512_bf16 nor amx_bf16, so \
-                         bf16 is emulated (much slower than fp32; --precision auto would pick fp32)"
-                    .into(),
-            },
+            Self::Bf16 if emulated => decision(
+                Precision::Bf16,
+                format!(
+                    "--precision bf16; warning: {NO_BF16} is emulated (much slower than fp32; \
+                     --precision auto would pick fp32)"
+                ),
+            ),
             Self::Bf16 => fixed(Precision::Bf16),
-            Self::Auto if device.is_cuda() => PrecisionDecision {
-                precision: Precision::Bf16,
-                reason: "auto: CUDA computes bf16 natively".into(),
-            },
-            Self::Auto => {
-                let flags = cpu_bf16_flags(cpuinfo);
-                if flags.is_empty() {
-                    PrecisionDecision {
-                        precision: Precision::Fp32,
-                        reason:
-                            "auto: this CPU has neither avx512_bf16 nor amx_bf16, so bf16 would be emulated \
-                                 (slower than fp32)"
-                                .into(),
-                    }
-                } else {
-                    PrecisionDecision {
-                        precision: Precision::Bf16,
-                        reason: format!("auto: this CPU computes bf16 natively ({})", flags.join(", ")),
-                    }
-                }
+            Self::Auto if device.is_cuda() => {
+                decision(Precision::Bf16, "auto: CUDA computes bf16 natively".into())
             }
+            Self::Auto if emulated => {
+                decision(Precision::Fp32, format!("auto: {NO_BF16} would be emulated (slower than fp32)"))
+            }
+            Self::Auto => decision(
+                Precision::Bf16,
+                format!("auto: this CPU computes bf16 natively ({})", flags.join(", ")),
+            ),
         }
     }
 
