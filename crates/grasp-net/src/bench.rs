@@ -5,7 +5,7 @@ use tch::{nn, Device, Kind, Tensor};
 
 use crate::config::NetConfig;
 use crate::error::NetError;
-use crate::inference::{InferenceModel, InferenceOptions};
+use crate::inference::{InferenceModel, InferenceOptions, Precision};
 use crate::model::NetOutput;
 use crate::net::try_mult_adds;
 
@@ -33,6 +33,8 @@ pub struct BenchReport {
     pub precision: String,
     pub layout: String,
     pub fold_bn: bool,
+    /// Whether the stride-1 3x3 and 9x9 convolutions ran as Winograd.
+    pub winograd: bool,
     pub warmup: usize,
     pub iters: usize,
     pub median_ms: f64,
@@ -44,7 +46,8 @@ pub struct BenchReport {
     /// Grasps the last decode returned.
     pub grasps: Option<usize>,
     pub mult_adds: i64,
-    /// `2 * mult_adds / median`, in 1e9 floating-point operations per second.
+    /// `2 * mult_adds / median`, in 1e9 floating-point operations per second: the direct
+    /// convolutions' count, so with Winograd (fewer multiply-adds) an effective rate.
     pub gflops_per_s: f64,
 }
 
@@ -124,6 +127,7 @@ pub fn bench_infer(
         precision: cfg.options.precision.name().into(),
         layout: cfg.options.layout.name().into(),
         fold_bn: cfg.options.fold_bn,
+        winograd: cfg.options.winograd && device == Device::Cpu && cfg.options.precision == Precision::Fp32,
         warmup: cfg.warmup,
         iters,
         median_ms,

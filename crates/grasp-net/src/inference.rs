@@ -84,6 +84,11 @@ pub struct InferenceOptions {
     pub precision: Precision,
     pub layout: Layout,
     pub fold_bn: bool,
+    /// Winograd forms of the stride-1 3x3 and 9x9 convolutions (CPU fp32 only; elsewhere this is
+    /// ignored): 2-4x fewer multiply-adds than oneDNN's direct convolutions, outputs within about
+    /// 1e-5 relative of them.
+    #[serde(default)]
+    pub winograd: bool,
 }
 
 fn cpu() -> Device {
@@ -91,14 +96,16 @@ fn cpu() -> Device {
 }
 
 impl InferenceOptions {
-    /// The fastest path at `precision`: channels-last, folded batch norm.
+    /// The fastest path at `precision`: channels-last, folded batch norm, Winograd convolutions
+    /// on the CPU in fp32.
     pub fn fastest(device: Device, precision: Precision) -> Self {
-        Self { device, precision, layout: Layout::ChannelsLast, fold_bn: true }
+        let winograd = device == Device::Cpu && precision == Precision::Fp32;
+        Self { device, precision, layout: Layout::ChannelsLast, fold_bn: true, winograd }
     }
 
-    /// What eager PyTorch does by default: NCHW, batch norm as a separate op.
+    /// What eager PyTorch does by default: NCHW, batch norm as a separate op, direct convolutions.
     pub fn eager(device: Device, precision: Precision) -> Self {
-        Self { device, precision, layout: Layout::Nchw, fold_bn: false }
+        Self { device, precision, layout: Layout::Nchw, fold_bn: false, winograd: false }
     }
 }
 
@@ -153,6 +160,7 @@ impl InferenceModel {
             kind: options.precision.kind(),
             channels_last: options.layout == Layout::ChannelsLast,
             fold_bn: options.fold_bn,
+            winograd: options.winograd,
         };
         let net = tch::no_grad(|| net.convert(&cv));
         Ok(Self { net, cfg: cfg.clone(), options })

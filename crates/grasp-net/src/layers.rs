@@ -7,6 +7,7 @@
 use tch::{nn, Device, Kind, Tensor};
 
 use crate::deform::{ConvGeometry, DeformConv2d};
+use crate::winograd::Winograd;
 
 /// PyTorch's `BatchNorm2d` defaults.
 pub const BN_EPS: f64 = 1e-5;
@@ -58,6 +59,9 @@ pub(crate) struct Converter {
     pub kind: Kind,
     pub channels_last: bool,
     pub fold_bn: bool,
+    /// Winograd forms of the convolutions that have one ([`Winograd::fits`]), used on the CPU in
+    /// fp32 only.
+    pub winograd: bool,
 }
 
 impl Converter {
@@ -75,6 +79,19 @@ impl Converter {
     fn opt(&self, t: &Option<Tensor>) -> Option<Tensor> {
         t.as_ref().map(|t| self.tensor(t))
     }
+
+    /// The Winograd form of a cross-correlation `[Cout, Cin, kh, kw]` (already converted) when
+    /// this converter asks for one and the shape has one.
+    fn winograd(&self, weight: &Tensor, bias: Option<&Tensor>, g: &ConvGeometry) -> Option<Winograd> {
+        let here = self.winograd && self.kind == Kind::Float && self.device == Device::Cpu;
+        (here && Winograd::fits(&weight.size(), g.stride, g.padding, g.dilation))
+            .then(|| Winograd::new(weight, bias))
+    }
+}
+
+/// Whether `x` can take a layer's Winograd path (built for CPU fp32 4-D inputs).
+fn winograd_input(x: &Tensor) -> bool {
+    x.kind() == Kind::Float && x.device() == Device::Cpu && x.dim() == 4
 }
 
 /// A 2-D convolution.
@@ -83,6 +100,8 @@ pub struct Conv2d {
     pub weight: Tensor,
     pub bias: Option<Tensor>,
     pub geometry: ConvGeometry,
+    /// The same convolution as Winograd, in inference copies that asked for it.
+    pub(crate) winograd: Option<Winograd>,
 }
 
 impl Conv2d {
@@ -98,10 +117,13 @@ impl Conv2d {
         let fan_in = cin * kernel * kernel;
         let weight = init_weight(p, &[cout, cin, kernel, kernel], fan_in, cout * kernel * kernel, init);
         let bias = bias.then(|| init_bias(p, cout, fan_in, init));
-        Self { weight, bias, geometry }
+        Self { weight, bias, geometry, winograd: None }
     }
 
     pub fn forward(&self, x: &Tensor) -> Tensor {
+        if let Some(w) = self.winograd.as_ref().filter(|_| winograd_input(x)) {
+            return w.forward(x);
+        }
         let g = &self.geometry;
         x.conv2d(&self.weight, self.bias.as_ref(), g.stride, g.padding, g.dilation, 1)
     }
@@ -119,7 +141,13 @@ impl Conv2d {
     }
 
     pub(crate) fn convert(&self, cv: &Converter) -> Self {
-        Self { weight: cv.tensor(&self.weight), bias: cv.opt(&self.bias), geometry: self.geometry }
+        Self::converted(cv.tensor(&self.weight), cv.opt(&self.bias), self.geometry, cv)
+    }
+
+    /// An inference conv from converted weights.
+    fn converted(weight: Tensor, bias: Option<Tensor>, geometry: ConvGeometry, cv: &Converter) -> Self {
+        let winograd = cv.winograd(&weight, bias.as_ref(), &geometry);
+        Self { weight, bias, geometry, winograd }
     }
 }
 
@@ -131,6 +159,9 @@ pub struct ConvTranspose2d {
     pub stride: i64,
     pub padding: i64,
     pub output_padding: i64,
+    /// A stride-1 transposed conv is a conv with the kernel flipped: its Winograd form, in
+    /// inference copies that asked for it.
+    pub(crate) winograd: Option<Winograd>,
 }
 
 impl ConvTranspose2d {
@@ -149,10 +180,13 @@ impl ConvTranspose2d {
         let fan_in = cout * kernel * kernel;
         let weight = init_weight(p, &[cin, cout, kernel, kernel], fan_in, cin * kernel * kernel, init);
         let bias = bias.then(|| init_bias(p, cout, fan_in, init));
-        Self { weight, bias, stride, padding, output_padding }
+        Self { weight, bias, stride, padding, output_padding, winograd: None }
     }
 
     pub fn forward(&self, x: &Tensor) -> Tensor {
+        if let Some(w) = self.winograd.as_ref().filter(|_| winograd_input(x)) {
+            return w.forward(x);
+        }
         x.conv_transpose2d(
             &self.weight,
             self.bias.as_ref(),
@@ -172,7 +206,17 @@ impl ConvTranspose2d {
     }
 
     pub(crate) fn convert(&self, cv: &Converter) -> Self {
-        Self { weight: cv.tensor(&self.weight), bias: cv.opt(&self.bias), ..*self }
+        self.converted(cv.tensor(&self.weight), cv.opt(&self.bias), cv)
+    }
+
+    /// An inference copy of this geometry with converted weights.
+    fn converted(&self, weight: Tensor, bias: Option<Tensor>, cv: &Converter) -> Self {
+        let k = weight.size()[2];
+        let winograd = (self.stride == 1 && self.output_padding == 0)
+            .then(|| weight.transpose(0, 1).flip([2, 3]))
+            .and_then(|w| cv.winograd(&w, bias.as_ref(), &ConvGeometry::square(1, k - 1 - self.padding, 1)));
+        let (stride, padding, output_padding) = (self.stride, self.padding, self.output_padding);
+        Self { weight, bias, stride, padding, output_padding, winograd }
     }
 }
 
@@ -277,9 +321,9 @@ impl ConvOp {
         };
         let b = Some(cv.tensor(&(b64 * scale + shift)));
         match self {
-            ConvOp::Plain(c) => ConvOp::Plain(Conv2d { weight: w, bias: b, geometry: c.geometry }),
+            ConvOp::Plain(c) => ConvOp::Plain(Conv2d::converted(w, b, c.geometry, cv)),
             ConvOp::Deform(c) => ConvOp::Deform(c.convert_with(cv, w, b)),
-            ConvOp::Transposed(c) => ConvOp::Transposed(ConvTranspose2d { weight: w, bias: b, ..*c }),
+            ConvOp::Transposed(c) => ConvOp::Transposed(c.converted(w, b, cv)),
         }
     }
 }
@@ -358,7 +402,13 @@ mod tests {
     fn check_fold(layer: ConvBn, x: &Tensor) {
         randomise_bn(layer.bn.as_ref().unwrap());
         let reference = tch::no_grad(|| layer.forward_t(x, false));
-        let cv = Converter { device: Device::Cpu, kind: Kind::Float, channels_last: false, fold_bn: true };
+        let cv = Converter {
+            device: Device::Cpu,
+            kind: Kind::Float,
+            channels_last: false,
+            fold_bn: true,
+            winograd: false,
+        };
         let folded = layer.convert(&cv);
         assert!(folded.bn.is_none(), "folding removes the batch norm");
         let y = tch::no_grad(|| folded.forward_t(x, false));

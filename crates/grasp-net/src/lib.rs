@@ -67,6 +67,7 @@ mod net;
 mod paper;
 pub mod peak;
 mod precision;
+pub mod winograd;
 
 pub use config::{AngleHead, ModelKind, NetConfig};
 pub use error::NetError;

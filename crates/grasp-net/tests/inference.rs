@@ -63,6 +63,7 @@ fn fast_fp32_path_equals_the_plain_path() {
         let fast = InferenceModel::from_trained(&vs, &cfg, Device::Cpu, Precision::Fp32).unwrap();
         assert_eq!(fast.options().layout, Layout::ChannelsLast);
         assert!(fast.options().fold_bn);
+        assert!(fast.options().winograd, "fp32 on the CPU takes the Winograd convolutions");
         let out = fast.forward(&x);
         let e = max_rel(&out, &plain);
         assert!(e <= 1e-4, "{name}: fast path differs from the plain path by {e}");
@@ -73,8 +74,16 @@ fn fast_fp32_path_equals_the_plain_path() {
         if i > 1 && !name.starts_with("grconvnet") {
             continue;
         }
-        // Folding alone, and channels-last alone, are exact too.
+        // Folding alone, channels-last alone, and direct convolutions are exact too.
+        let direct =
+            InferenceOptions { winograd: false, ..InferenceOptions::fastest(Device::Cpu, Precision::Fp32) };
+        let direct_out = InferenceModel::with_options(&vs, &cfg, direct).unwrap().forward(&x);
+        if name.starts_with("grconvnet") {
+            // Its 128-channel 3x3s and 9x9 have Winograd forms: the fast path really took them.
+            assert!(max_rel(&out, &direct_out) > 0.0, "{name}: Winograd output is bit-identical to direct");
+        }
         for opts in [
+            direct,
             InferenceOptions { fold_bn: true, ..InferenceOptions::eager(Device::Cpu, Precision::Fp32) },
             InferenceOptions { fold_bn: false, ..InferenceOptions::fastest(Device::Cpu, Precision::Fp32) },
             InferenceOptions::eager(Device::Cpu, Precision::Fp32),

@@ -28,6 +28,10 @@ pub struct Args {
     /// Keep batch norm as a separate op instead of folding it into the conv.
     #[arg(long)]
     pub no_fold_bn: bool,
+    /// Direct convolutions everywhere (by default the stride-1 3x3 and 9x9 convolutions run as
+    /// Winograd on the CPU in fp32).
+    #[arg(long)]
+    pub no_winograd: bool,
     /// Timed forward passes (at least 50).
     #[arg(long, default_value_t = 50)]
     pub iters: usize,
@@ -63,7 +67,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let device = grasp_net::parse_device(&args.device)?;
     let precision: Precision = args.precision.parse()?;
     let layout: Layout = args.layout.parse()?;
-    let options = InferenceOptions { device, precision, layout, fold_bn: !args.no_fold_bn };
+    let winograd = !args.no_winograd && InferenceOptions::fastest(device, precision).winograd;
+    let options = InferenceOptions { device, precision, layout, fold_bn: !args.no_fold_bn, winograd };
     if args.against_pytorch {
         return against_pytorch(&args, options);
     }
@@ -77,7 +82,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string(&report)?);
     } else {
         println!(
-            "{} {}x{} {} {} {}{} threads {}: median {:.2} ms, p90 {:.2} ms, {:.1} GFLOP/s; decode {:.2} ms",
+            "{} {}x{} {} {} {}{}{} threads {}: median {:.2} ms, p90 {:.2} ms, {:.1} GFLOP/s; decode {:.2} ms",
             report.model,
             report.size,
             report.size,
@@ -85,6 +90,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             report.precision,
             report.layout,
             if report.fold_bn { " folded-BN" } else { "" },
+            if report.winograd { " winograd" } else { "" },
             report.threads,
             report.median_ms,
             report.p90_ms,

@@ -1,0 +1,276 @@
+//! Winograd convolutions for fp32 inference on the CPU (Lavin and Gray 2016, "Fast Algorithms for
+//! Convolutional Neural Networks"): fewer multiply-adds than oneDNN's direct convolutions, which
+//! on a 2-core CPU already run at about three quarters of the FMA peak (docs/speed.md), so only
+//! less arithmetic makes them faster.
+//!
+//! A stride-1 "same" convolution with a `3g x 3g` kernel is cut into `g x g` sub-kernels of 3x3,
+//! each an F(m x m, 3 x 3) Winograd convolution of the same input shifted by whole tiles. The
+//! sub-kernel shift is 3 pixels, so for `g > 1` the tile is 3 (F(3,3): 25 products per 9 outputs
+//! against 81 direct multiply-adds per output); for a plain 3x3 it is 4 (F(4,3): 36 per 16,
+//! 4x fewer). The input transform is done once and shared by all sub-kernels; their products are
+//! summed in the transform domain, so the output transform is done once too. The transforms are
+//! small dense matmuls (`kron(B^T, B^T)`, `kron(A^T, A^T)`) and the products batched GEMMs, all
+//! libtorch ops: nothing hand-vectorised to maintain.
+//!
+//! Numerics: F(4,3) in fp32 differs from the direct convolution by about 1e-5 relative (checked in
+//! the tests below), far inside what bf16 inference already accepts.
+use tch::{Device, Kind, Tensor};
+
+/// One Winograd transform F(m, 3) built on `points` (and the point at infinity).
+struct Transform {
+    m: i64,
+    points: &'static [f64],
+    /// `B^T`, `(m + 2) x (m + 2)`, row-major. Solved from `A^T` and `G` (the identity
+    /// `A^T (G g . B^T d) = g * d` for every `g`, `d`), checked by the tests.
+    bt: &'static [f64],
+}
+
+#[rustfmt::skip]
+const F4: Transform = Transform {
+    m: 4,
+    points: &[0.0, 1.0, -1.0, 2.0, -2.0],
+    bt: &[
+        4.0, 0.0, -5.0, 0.0, 1.0, 0.0,
+        0.0, -4.0, -4.0, 1.0, 1.0, 0.0,
+        0.0, 4.0, -4.0, -1.0, 1.0, 0.0,
+        0.0, -2.0, -1.0, 2.0, 1.0, 0.0,
+        0.0, 2.0, -1.0, -2.0, 1.0, 0.0,
+        0.0, 4.0, 0.0, -5.0, 0.0, 1.0,
+    ],
+};
+
+#[rustfmt::skip]
+const F3: Transform = Transform {
+    m: 3,
+    points: &[0.0, 1.0, -1.0, 2.0],
+    bt: &[
+        2.0, -1.0, -2.0, 1.0, 0.0,
+        0.0, -2.0, -1.0, 1.0, 0.0,
+        0.0, 2.0, -3.0, 1.0, 0.0,
+        0.0, -1.0, 0.0, 1.0, 0.0,
+        0.0, 2.0, -1.0, -2.0, 1.0,
+    ],
+};
+
+impl Transform {
+    fn n(&self) -> i64 {
+        self.m + 2
+    }
+
+    /// `A^T` (`m x n`: powers of the points, 1 at infinity in the last row) and `G` (`n x 3`:
+    /// powers over the Lagrange denominators, `[0, 0, 1]` at infinity), Toom-Cook's construction.
+    fn at_g(&self) -> (Tensor, Tensor) {
+        let (m, n) = (self.m as usize, self.n() as usize);
+        let mut at = vec![0.0; m * n];
+        let mut g = vec![0.0; n * 3];
+        for (j, &f) in self.points.iter().enumerate() {
+            let denom: f64 =
+                self.points.iter().enumerate().filter(|&(l, _)| l != j).map(|(_, &p)| f - p).product();
+            for i in 0..m {
+                at[i * n + j] = f.powi(i as i32);
+            }
+            for k in 0..3 {
+                g[j * 3 + k] = f.powi(k as i32) / denom;
+            }
+        }
+        at[m * n - 1] = 1.0;
+        g[n * 3 - 1] = 1.0;
+        let t = |v: &[f64], r: usize, c: usize| Tensor::from_slice(v).view([r as i64, c as i64]);
+        (t(&at, m, n), t(&g, n, 3))
+    }
+}
+
+/// A stride-1, zero-padded "same" cross-correlation with a `3g x 3g` kernel, as Winograd.
+pub struct Winograd {
+    /// Output tile side.
+    m: i64,
+    /// Sub-kernels per side (`kernel = 3 * grid`).
+    grid: i64,
+    /// `kron(B^T, B^T)`, `[n², n²]`.
+    bb: Tensor,
+    /// `kron(A^T, A^T)`, `[m², n²]`.
+    aa: Tensor,
+    /// Transformed weights `[n², grid², Cin, Cout]`.
+    u: Tensor,
+    /// `[Cout]`
+    bias: Tensor,
+}
+
+impl Winograd {
+    /// Whether a convolution of this shape has a Winograd form here that pays: a square kernel of 3
+    /// or 9, stride 1, dilation 1, "same" padding, and enough channels. The transforms move
+    /// `(Cin + Cout)` values per pixel through memory, the GEMMs save work in `Cin * Cout`, so a
+    /// 3x3 needs `Cin * Cout >= 40 (Cin + Cout)`. Measured on the 2-core AVX2 EPYC (Winograd time
+    /// over oneDNN's direct conv, channels-last, batch 1): 128 -> 128 at 56 px 0.74, 128 -> 64
+    /// 0.84, 256 -> 64 0.83 (all kept); 64 -> 64 at 112 px 1.17, 32 -> 32 at 224 px 2.3, 32 -> 16
+    /// 3.3 (all left direct). The 9x9 (three times the saving per pixel) pays from 16 channels:
+    /// 32 -> 32 at 225 px about 0.7.
+    pub fn fits(weight_kcij: &[i64], stride: [i64; 2], padding: [i64; 2], dilation: [i64; 2]) -> bool {
+        let &[k, c, kh, kw] = weight_kcij else { return false };
+        let wide = match kh {
+            3 => c * k >= 40 * (c + k),
+            9 => c >= 16 && k >= 16,
+            _ => false,
+        };
+        wide && kh == kw && stride == [1, 1] && dilation == [1, 1] && padding == [(kh - 1) / 2; 2]
+    }
+
+    /// For a `[Cout, Cin, 3g, 3g]` cross-correlation weight (any kind; transformed in f64 and
+    /// stored in fp32 on the CPU) and an optional bias.
+    pub fn new(weight: &Tensor, bias: Option<&Tensor>) -> Self {
+        let size = weight.size();
+        let (k, c, grid) = (size[0], size[1], size[2] / 3);
+        let tr = if grid == 1 { &F4 } else { &F3 };
+        let n = tr.n();
+        let (at, g) = tr.at_g();
+        let bt = Tensor::from_slice(tr.bt).view([n, n]);
+        let gg = g.kron(&g);
+        let w = weight.detach().to_device(Device::Cpu).to_kind(Kind::Double);
+        let subs: Vec<Tensor> = (0..grid * grid)
+            .map(|s| {
+                let sub = w.narrow(2, 3 * (s / grid), 3).narrow(3, 3 * (s % grid), 3);
+                gg.matmul(&sub.permute([2, 3, 1, 0]).reshape([9, c * k])).view([n * n, c, k])
+            })
+            .collect();
+        let f32 = |t: Tensor| t.to_kind(Kind::Float).contiguous();
+        Self {
+            m: tr.m,
+            grid,
+            bb: f32(bt.kron(&bt)),
+            aa: f32(at.kron(&at)),
+            u: f32(Tensor::stack(&subs, 1)),
+            bias: match bias {
+                Some(b) => f32(b.detach().to_device(Device::Cpu)),
+                None => Tensor::zeros([k], (Kind::Float, Device::Cpu)),
+            },
+        }
+    }
+
+    /// `x` `[N, Cin, H, W]` fp32 on the CPU, any memory layout; the output `[N, Cout, H, W]` is
+    /// channels-last.
+    pub fn forward(&self, x: &Tensor) -> Tensor {
+        let [n, c, h, w] = x.size()[..] else { panic!("Winograd::forward takes a 4-D input") };
+        let (m, a, g) = (self.m, self.m + 2, self.grid);
+        let k = self.bias.size()[0];
+        let pad = (3 * g - 1) / 2;
+        let (th, tw) = ((h + m - 1) / m, (w + m - 1) / m);
+        // Room for the sub-kernel shifts: g - 1 more tiles each way, so that a valid tile's index
+        // shifted in the flattened grid stays inside its own image and row.
+        let (rows, cols) = (th + g - 1, tw + g - 1);
+        let xp = x.permute([0, 2, 3, 1]).constant_pad_nd([
+            0,
+            0,
+            pad,
+            m * cols + 2 - w - pad,
+            pad,
+            m * rows + 2 - h - pad,
+        ]);
+        // [N, rows, cols, C, a, a] windows, then the a² window taps first.
+        let tiles = n * rows * cols;
+        let d = xp.unfold(1, a, m).unfold(2, a, m).permute([4, 5, 0, 1, 2, 3]);
+        let d = d.reshape([a * a, tiles * c]);
+        let v = self.bb.mm(&d).view([a * a, tiles, c]);
+        let prod = if g == 1 { v.bmm(&self.u.select(1, 0)) } else { self.shifted_products(&v, cols) };
+        let y = self.aa.mm(&prod.view([a * a, tiles * k])).view([m, m, n, rows, cols, k]);
+        let y = y.permute([2, 3, 0, 4, 1, 5]).reshape([n, rows * m, cols * m, k]);
+        (y.narrow(1, 0, h).narrow(2, 0, w) + &self.bias).permute([0, 3, 1, 2])
+    }
+
+    /// The sum over sub-kernels of `V` shifted by their tile offsets times their weights, one
+    /// transform tap at a time so that its accumulator stays in cache. Rows past the last
+    /// complete shift (tiles that are cropped away) are left unwritten.
+    fn shifted_products(&self, v: &Tensor, cols: i64) -> Tensor {
+        let [taps, tiles, _] = v.size()[..] else { unreachable!("V is 3-D") };
+        let g = self.grid;
+        let k = self.bias.size()[0];
+        let rows_used = tiles - ((g - 1) * cols + g - 1);
+        let out = Tensor::empty([taps, tiles, k], (Kind::Float, Device::Cpu));
+        for tap in 0..taps {
+            let mut acc = out.get(tap).narrow(0, 0, rows_used);
+            let (vt, ut) = (v.get(tap), self.u.get(tap));
+            for s in 0..g * g {
+                let shifted = vt.narrow(0, (s / g) * cols + s % g, rows_used);
+                if s == 0 {
+                    let _ = shifted.mm_out(&acc, &ut.get(0));
+                } else {
+                    let _ = acc.addmm_(&shifted, &ut.get(s));
+                }
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rel_error(a: &Tensor, b: &Tensor) -> f64 {
+        f64::try_from((a - b).abs().max()).unwrap() / f64::try_from(b.abs().max()).unwrap()
+    }
+
+    /// The transform identity itself, in f64, for both tile sizes: 1-D F(m, 3) of random data
+    /// equals the direct correlation (a wrong `B^T` entry fails here, whatever the net does).
+    #[test]
+    fn transforms_compute_a_correlation() {
+        for tr in [&F4, &F3] {
+            let n = tr.n();
+            let (at, g) = tr.at_g();
+            let bt = Tensor::from_slice(tr.bt).view([n, n]);
+            let d = Tensor::randn([n], (Kind::Double, Device::Cpu));
+            let k = Tensor::randn([3], (Kind::Double, Device::Cpu));
+            let y = at.mv(&(g.mv(&k) * bt.mv(&d)));
+            let direct = Tensor::stack(
+                &(0..tr.m).map(|i| (d.narrow(0, i, 3) * &k).sum(Kind::Double)).collect::<Vec<_>>(),
+                0,
+            );
+            assert!(rel_error(&y, &direct) < 1e-12, "F({}, 3): {y} vs {direct}", tr.m);
+        }
+    }
+
+    fn check(cout: i64, cin: i64, kernel: i64, batch: i64, h: i64, w: i64, bias: bool) {
+        let opts = (Kind::Float, Device::Cpu);
+        let weight = Tensor::randn([cout, cin, kernel, kernel], opts) / (kernel * kernel * cin) as f64;
+        let b = bias.then(|| Tensor::randn([cout], opts));
+        let x = Tensor::randn([batch, cin, h, w], opts);
+        let pad = (kernel - 1) / 2;
+        let direct = x.conv2d(&weight, b.as_ref(), [1, 1], [pad, pad], [1, 1], 1);
+        let y = Winograd::new(&weight, b.as_ref()).forward(&x);
+        assert_eq!(y.size(), direct.size());
+        let err = rel_error(&y, &direct);
+        assert!(err < 2e-5, "{cout}x{cin}x{kernel}x{kernel} on {batch}x{h}x{w}: rel error {err}");
+    }
+
+    #[test]
+    fn matches_a_direct_3x3_convolution() {
+        tch::manual_seed(0);
+        check(16, 16, 3, 1, 56, 56, true);
+        // Sizes that are not multiples of the tile, more than one image, no bias.
+        check(24, 17, 3, 2, 13, 10, false);
+        check(16, 32, 3, 3, 1, 5, true);
+    }
+
+    #[test]
+    fn matches_a_direct_9x9_convolution() {
+        tch::manual_seed(1);
+        check(16, 16, 9, 1, 29, 29, true);
+        check(17, 20, 9, 2, 10, 14, false);
+        check(16, 16, 9, 1, 3, 2, true);
+    }
+
+    #[test]
+    fn fits_only_what_it_computes() {
+        let one = [1, 1];
+        assert!(Winograd::fits(&[128, 128, 3, 3], one, one, one));
+        assert!(Winograd::fits(&[64, 128, 3, 3], one, one, one));
+        assert!(!Winograd::fits(&[64, 64, 3, 3], one, one, one), "too narrow for a 3x3");
+        assert!(!Winograd::fits(&[16, 48, 3, 3], one, one, one), "too narrow for a 3x3");
+        assert!(Winograd::fits(&[32, 32, 9, 9], one, [4, 4], one));
+        assert!(!Winograd::fits(&[128, 128, 3, 3], [2, 2], one, one), "stride 2");
+        assert!(!Winograd::fits(&[128, 128, 3, 3], one, [0, 0], one), "valid padding");
+        assert!(!Winograd::fits(&[128, 128, 3, 3], one, [2, 2], [2, 2]), "dilation");
+        assert!(!Winograd::fits(&[32, 4, 9, 9], [1, 1], [4, 4], [1, 1]), "4 input channels");
+        assert!(!Winograd::fits(&[32, 32, 4, 4], [1, 1], [1, 1], [1, 1]), "4x4 kernel");
+        assert!(!Winograd::fits(&[32, 32, 3], [1, 1], [1, 1], [1, 1]), "not a conv weight");
+    }
+}
