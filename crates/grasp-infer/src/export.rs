@@ -52,14 +52,14 @@ pub fn output_channels(out: &NetOutput) -> Vec<String> {
     v
 }
 
-/// The inference model of a checkpoint, as traced (fp32 on the CPU).
+/// The inference model of a checkpoint, as traced (fp32 on the CPU, direct convolutions: under
+/// the tracer the Winograd ones give way to them anyway, so this model computes exactly what the
+/// exported module does).
 pub fn inference_model(ckpt: &ModelCheckpoint) -> Result<InferenceModel> {
     let (vs, _) = ckpt.load_model(Device::Cpu)?;
-    Ok(InferenceModel::with_options(
-        &vs,
-        &ckpt.meta.net,
-        InferenceOptions::fastest(Device::Cpu, Precision::Fp32),
-    )?)
+    let options =
+        InferenceOptions { winograd: false, ..InferenceOptions::fastest(Device::Cpu, Precision::Fp32) };
+    Ok(InferenceModel::with_options(&vs, &ckpt.meta.net, options)?)
 }
 
 /// Traces the checkpoint's network and saves the module at `out` (atomically) and its

@@ -1,8 +1,9 @@
-//! grasp-net's build script: the rpath of the shared `../build.rs`, then the fused sampling kernel
-//! of the deformable conv (`csrc/deform_columns.cpp`), compiled against the libtorch that
+//! grasp-net's build script: the rpath of the shared `../build.rs`, then the fused CPU kernels
+//! (the deformable conv's sampling, `csrc/deform_columns.cpp`, and Winograd's transforms,
+//! `csrc/winograd.cpp`), compiled against the libtorch that
 //! torch-sys links (its headers sit beside its lib folder, in the PyPI wheel as in the C++
 //! archive). Where that cannot be done the crate still builds, without the `grasp_native_deform`
-//! cfg, and the deformable conv runs as tensor ops everywhere (`src/deform/sample.rs`).
+//! cfg, and both run as tensor ops everywhere (`src/deform/sample.rs`, `src/winograd.rs`).
 use std::path::Path;
 
 // Its `main` is the build script of the other packages.
@@ -13,6 +14,8 @@ mod rpath;
 fn main() {
     println!("cargo::rustc-check-cfg=cfg(grasp_native_deform)");
     println!("cargo:rerun-if-changed=csrc/deform_columns.cpp");
+    println!("cargo:rerun-if-changed=csrc/winograd.cpp");
+    println!("cargo:rerun-if-changed=csrc/native.h");
     println!("cargo:rerun-if-changed=build/native.rs");
     println!("cargo:rerun-if-changed=build.rs");
     println!("cargo:rerun-if-env-changed=LIBTORCH_CXX11_ABI");
@@ -47,6 +50,6 @@ fn main() {
     for dir in [include.clone(), include.join("torch/csrc/api/include")] {
         build.flag(format!("-isystem{}", dir.display()));
     }
-    build.file("csrc/deform_columns.cpp").compile("grasp_deform_columns");
+    build.file("csrc/deform_columns.cpp").file("csrc/winograd.cpp").compile("grasp_deform_columns");
     println!("cargo:rustc-cfg=grasp_native_deform");
 }

@@ -23,9 +23,7 @@
 #include <string>
 #include <vector>
 
-// The kernels below are written once as templates and compiled into each instruction-set clone
-// (GRASP_CLONES): everything they call must be inlined there, or it runs as baseline x86-64 code.
-#define GRASP_INLINE __attribute__((always_inline))
+#include "native.h"
 
 namespace {
 
@@ -213,14 +211,6 @@ inline GRASP_INLINE void backward_rows(const Dims& d, const T* in, const T* offs
   });
 }
 
-// One copy of each kernel per instruction set (AVX-512, AVX2, baseline), picked when the library
-// loads: the binary runs on any x86-64, and the channel loops use the widest vectors there are.
-#if defined(__x86_64__) && defined(__GNUC__)
-#define GRASP_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
-#else
-#define GRASP_CLONES
-#endif
-
 GRASP_CLONES void forward_f32(const Dims& d, const float* in, const float* off, const float* m, float* cols,
                               int64_t b, int64_t e) {
   forward_rows(d, in, off, m, cols, b, e);
@@ -356,13 +346,6 @@ struct DeformColumns : public torch::autograd::Function<DeformColumns> {
   }
 };
 
-char* error_copy(const char* what) {
-  const size_t len = std::strlen(what);
-  char* out = static_cast<char*>(std::malloc(len + 1));
-  if (out) std::memcpy(out, what, len + 1);
-  return out;
-}
-
 }  // namespace
 
 extern "C" {
@@ -375,7 +358,7 @@ extern "C" {
 // `grasp_deform_free_error`.
 char* grasp_deform_columns(const at::Tensor* input, const at::Tensor* offset, const at::Tensor* mask,
                            const int64_t* geom, bool bf16_cols, at::Tensor** out) {
-  try {
+  GRASP_TRY_RETURN_ERROR("deform columns", {
     const auto kind = input->scalar_type();
     TORCH_CHECK(kind == at::kFloat || kind == at::kDouble, "deform columns: input must be f32 or f64, got ",
                 kind);
@@ -388,14 +371,7 @@ char* grasp_deform_columns(const at::Tensor* input, const at::Tensor* offset, co
     const at::Tensor m = mask ? *mask : at::empty({0}, input->options());
     at::Tensor cols = DeformColumns::apply(*input, *offset, m, std::vector<int64_t>(geom, geom + 8), bf16_cols);
     *out = new at::Tensor(std::move(cols));
-    return nullptr;
-  } catch (const c10::Error& e) {
-    return error_copy(e.what_without_backtrace());
-  } catch (const std::exception& e) {
-    return error_copy(e.what());
-  } catch (...) {
-    return error_copy("deform columns: unknown C++ exception");
-  }
+  })
 }
 
 void grasp_deform_free_error(char* message) { std::free(message); }

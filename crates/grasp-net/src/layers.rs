@@ -82,16 +82,18 @@ impl Converter {
 
     /// The Winograd form of a cross-correlation `[Cout, Cin, kh, kw]` (already converted) when
     /// this converter asks for one and the shape has one.
-    fn winograd(&self, weight: &Tensor, bias: Option<&Tensor>, g: &ConvGeometry) -> Option<Winograd> {
+    fn winograd(&self, weight: &Tensor, bias: Option<&Tensor>, g: &ConvGeometry) -> Option<Box<Winograd>> {
         let here = self.winograd && self.kind == Kind::Float && self.device == Device::Cpu;
         (here && Winograd::fits(&weight.size(), g.stride, g.padding, g.dilation))
-            .then(|| Winograd::new(weight, bias))
+            .then(|| Box::new(Winograd::new(weight, bias)))
     }
 }
 
-/// Whether `x` can take a layer's Winograd path (built for CPU fp32 4-D inputs).
+/// Whether `x` can take a layer's Winograd path (built for CPU fp32 4-D inputs). Not under the
+/// JIT tracer (`grasp export`): its fused transforms are opaque to it, and a traced module should
+/// hold plain convolutions that any libtorch runs.
 fn winograd_input(x: &Tensor) -> bool {
-    x.kind() == Kind::Float && x.device() == Device::Cpu && x.dim() == 4
+    x.kind() == Kind::Float && x.device() == Device::Cpu && x.dim() == 4 && !crate::deform::tracing()
 }
 
 /// A 2-D convolution.
@@ -101,7 +103,7 @@ pub struct Conv2d {
     pub bias: Option<Tensor>,
     pub geometry: ConvGeometry,
     /// The same convolution as Winograd, in inference copies that asked for it.
-    pub(crate) winograd: Option<Winograd>,
+    pub(crate) winograd: Option<Box<Winograd>>,
 }
 
 impl Conv2d {
@@ -161,7 +163,7 @@ pub struct ConvTranspose2d {
     pub output_padding: i64,
     /// A stride-1 transposed conv is a conv with the kernel flipped: its Winograd form, in
     /// inference copies that asked for it.
-    pub(crate) winograd: Option<Winograd>,
+    pub(crate) winograd: Option<Box<Winograd>>,
 }
 
 impl ConvTranspose2d {

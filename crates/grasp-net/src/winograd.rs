@@ -16,6 +16,15 @@
 //! the tests below), far inside what bf16 inference already accepts.
 use tch::{Device, Kind, Tensor};
 
+/// How the Winograd transforms run in this build, in words (`grasp doctor`).
+pub fn cpu_transforms() -> &'static str {
+    if native::BUILT {
+        "fused kernels (csrc/winograd.cpp)"
+    } else {
+        "libtorch ops (built without the native kernels)"
+    }
+}
+
 /// One Winograd transform F(m, 3) built on `points` (and the point at infinity).
 struct Transform {
     m: i64,
@@ -90,6 +99,9 @@ pub struct Winograd {
     bb: Tensor,
     /// `kron(A^T, A^T)`, `[m², n²]`.
     aa: Tensor,
+    /// `B^T` and `A^T`, row-major, for the fused kernels.
+    bt: Vec<f32>,
+    at: Vec<f32>,
     /// Transformed weights `[n², grid², Cin, Cout]`.
     u: Tensor,
     /// `[Cout]`
@@ -133,9 +145,13 @@ impl Winograd {
             })
             .collect();
         let f32 = |t: Tensor| t.to_kind(Kind::Float).contiguous();
+        let floats =
+            |t: &Tensor| Vec::<f32>::try_from(t.to_kind(Kind::Float).flatten(0, -1)).unwrap_or_default();
         Self {
             m: tr.m,
             grid,
+            bt: floats(&bt),
+            at: floats(&at),
             bb: f32(bt.kron(&bt)),
             aa: f32(at.kron(&at)),
             u: f32(Tensor::stack(&subs, 1)),
@@ -147,33 +163,43 @@ impl Winograd {
     }
 
     /// `x` `[N, Cin, H, W]` fp32 on the CPU, any memory layout; the output `[N, Cout, H, W]` is
-    /// channels-last.
+    /// channels-last. The transforms run as the fused kernels of `csrc/winograd.cpp` where they
+    /// were built, as libtorch ops otherwise (or should a kernel report an error).
     pub fn forward(&self, x: &Tensor) -> Tensor {
+        self.forward_with(x, native::BUILT)
+    }
+
+    fn forward_with(&self, x: &Tensor, fused: bool) -> Tensor {
         let [n, c, h, w] = x.size()[..] else { panic!("Winograd::forward takes a 4-D input") };
         let (m, a, g) = (self.m, self.m + 2, self.grid);
-        let k = self.bias.size()[0];
         let pad = (3 * g - 1) / 2;
         let (th, tw) = ((h + m - 1) / m, (w + m - 1) / m);
         // Room for the sub-kernel shifts: g - 1 more tiles each way, so that a valid tile's index
         // shifted in the flattened grid stays inside its own image and row.
         let (rows, cols) = (th + g - 1, tw + g - 1);
-        let xp = x.permute([0, 2, 3, 1]).constant_pad_nd([
-            0,
-            0,
-            pad,
-            m * cols + 2 - w - pad,
-            pad,
-            m * rows + 2 - h - pad,
-        ]);
-        // [N, rows, cols, C, a, a] windows, then the a² window taps first.
-        let tiles = n * rows * cols;
-        let d = xp.unfold(1, a, m).unfold(2, a, m).permute([4, 5, 0, 1, 2, 3]);
-        let d = d.reshape([a * a, tiles * c]);
-        let v = self.bb.mm(&d).view([a * a, tiles, c]);
+        let geom = [m, pad, rows, cols, n, h, w];
+        let fused_v = fused.then(|| native::input(x, &geom, &self.bt)).and_then(Result::ok);
+        let v = fused_v.unwrap_or_else(|| {
+            let xp = x.permute([0, 2, 3, 1]).constant_pad_nd([
+                0,
+                0,
+                pad,
+                m * cols + 2 - w - pad,
+                pad,
+                m * rows + 2 - h - pad,
+            ]);
+            // [N, rows, cols, C, a, a] windows, then the a² window taps first.
+            let d = xp.unfold(1, a, m).unfold(2, a, m).permute([4, 5, 0, 1, 2, 3]);
+            self.bb.mm(&d.reshape([a * a, n * rows * cols * c])).view([a * a, n * rows * cols, c])
+        });
         let prod = if g == 1 { v.bmm(&self.u.select(1, 0)) } else { self.shifted_products(&v, cols) };
-        let y = self.aa.mm(&prod.view([a * a, tiles * k])).view([m, m, n, rows, cols, k]);
-        let y = y.permute([2, 3, 0, 4, 1, 5]).reshape([n, rows * m, cols * m, k]);
-        (y.narrow(1, 0, h).narrow(2, 0, w) + &self.bias).permute([0, 3, 1, 2])
+        let fused_y = fused.then(|| native::output(&prod, &self.bias, &geom, &self.at)).and_then(Result::ok);
+        fused_y.unwrap_or_else(|| {
+            let k = self.bias.size()[0];
+            let y = self.aa.mm(&prod.view([a * a, -1])).view([m, m, n, rows, cols, k]);
+            let y = y.permute([2, 3, 0, 4, 1, 5]).reshape([n, rows * m, cols * m, k]);
+            (y.narrow(1, 0, h).narrow(2, 0, w) + &self.bias).permute([0, 3, 1, 2])
+        })
     }
 
     /// The sum over sub-kernels of `V` shifted by their tile offsets times their weights, one
@@ -198,6 +224,86 @@ impl Winograd {
             }
         }
         out
+    }
+}
+
+/// The fused transforms of `csrc/winograd.cpp`, built with the deformable conv's kernel (cfg
+/// `grasp_native_deform`, `build/native.rs`).
+#[cfg(grasp_native_deform)]
+#[allow(unsafe_code)] // the FFI calls into the kernels and the ownership of their results
+mod native {
+    use std::os::raw::c_char;
+    use tch::Tensor;
+    use torch_sys::C_tensor;
+
+    pub const BUILT: bool = true;
+
+    extern "C" {
+        fn grasp_winograd_input(
+            x: *const C_tensor,
+            geom: *const i64,
+            bt: *const f32,
+            out: *mut *mut C_tensor,
+        ) -> *mut c_char;
+        fn grasp_winograd_output(
+            prod: *const C_tensor,
+            bias: *const C_tensor,
+            geom: *const i64,
+            at: *const f32,
+            out: *mut *mut C_tensor,
+        ) -> *mut c_char;
+        fn grasp_winograd_free_error(message: *mut c_char);
+    }
+
+    /// The tensor a kernel made, or its error message.
+    fn result(error: *mut c_char, out: *mut C_tensor) -> Result<Tensor, String> {
+        if error.is_null() {
+            // SAFETY: a null error means `out` is a new at::Tensor, which the Tensor now owns
+            // (tch frees it with `at_free`).
+            return Ok(unsafe { Tensor::from_ptr(out) });
+        }
+        // SAFETY: a non-null error is a NUL-terminated string the kernel malloc'd for us to free.
+        let message = unsafe { std::ffi::CStr::from_ptr(error) }.to_string_lossy().into_owned();
+        unsafe { grasp_winograd_free_error(error) };
+        Err(message)
+    }
+
+    /// V `[a², tiles, C]`; `geom` is `[m, pad, rows, cols, ..]`, `bt` holds `(m + 2)²` floats.
+    pub fn input(x: &Tensor, geom: &[i64; 7], bt: &[f32]) -> Result<Tensor, String> {
+        let a = (geom[0] + 2) as usize;
+        assert_eq!(bt.len(), a * a, "B^T has (m + 2)² entries");
+        let mut out = std::ptr::null_mut();
+        // SAFETY: `x` is a live tensor, `geom` holds the 4 values read and `bt` the a² floats.
+        let error = unsafe { grasp_winograd_input(x.as_ptr(), geom.as_ptr(), bt.as_ptr(), &mut out) };
+        result(error, out)
+    }
+
+    /// The channels-last output `[n, K, h, w]`; `geom` is `[m, pad, rows, cols, n, h, w]`, `at`
+    /// holds `m (m + 2)` floats. The kernel checks `prod`'s shape against them.
+    pub fn output(prod: &Tensor, bias: &Tensor, geom: &[i64; 7], at: &[f32]) -> Result<Tensor, String> {
+        assert_eq!(at.len() as i64, geom[0] * (geom[0] + 2), "A^T has m (m + 2) entries");
+        let mut out = std::ptr::null_mut();
+        // SAFETY: live tensors, the 7 values of `geom` and the m (m + 2) floats of `at`.
+        let error = unsafe {
+            grasp_winograd_output(prod.as_ptr(), bias.as_ptr(), geom.as_ptr(), at.as_ptr(), &mut out)
+        };
+        result(error, out)
+    }
+}
+
+/// Without the native kernels the transforms are libtorch ops.
+#[cfg(not(grasp_native_deform))]
+mod native {
+    use tch::Tensor;
+
+    pub const BUILT: bool = false;
+
+    pub fn input(_: &Tensor, _: &[i64; 7], _: &[f32]) -> Result<Tensor, String> {
+        Err("built without the native kernels".into())
+    }
+
+    pub fn output(_: &Tensor, _: &Tensor, _: &[i64; 7], _: &[f32]) -> Result<Tensor, String> {
+        Err("built without the native kernels".into())
     }
 }
 
@@ -235,10 +341,22 @@ mod tests {
         let x = Tensor::randn([batch, cin, h, w], opts);
         let pad = (kernel - 1) / 2;
         let direct = x.conv2d(&weight, b.as_ref(), [1, 1], [pad, pad], [1, 1], 1);
-        let y = Winograd::new(&weight, b.as_ref()).forward(&x);
-        assert_eq!(y.size(), direct.size());
-        let err = rel_error(&y, &direct);
-        assert!(err < 2e-5, "{cout}x{cin}x{kernel}x{kernel} on {batch}x{h}x{w}: rel error {err}");
+        let wg = Winograd::new(&weight, b.as_ref());
+        if native::BUILT {
+            // The fused kernels really run (forward would fall back to ops on an error).
+            let (m, g) = (wg.m, wg.grid);
+            let geom = [m, (3 * g - 1) / 2, (h + m - 1) / m + g - 1, (w + m - 1) / m + g - 1, batch, h, w];
+            let v = native::input(&x, &geom, &wg.bt).expect("the fused input transform");
+            let bad = native::output(&v, &Tensor::zeros([cout + 1], opts), &geom, &wg.at);
+            assert!(bad.unwrap_err().contains("do not match"), "a shape mismatch is an error");
+        }
+        // The libtorch-op transforms, and the fused kernels where they were built.
+        for fused in [false, native::BUILT] {
+            let y = wg.forward_with(&x, fused);
+            assert_eq!(y.size(), direct.size());
+            let err = rel_error(&y, &direct);
+            assert!(err < 2e-5, "{cout}x{cin}x{kernel}x{kernel} on {batch}x{h}x{w}, fused {fused}: {err}");
+        }
     }
 
     #[test]

@@ -95,6 +95,25 @@ fn fast_fp32_path_equals_the_plain_path() {
     }
 }
 
+/// A traced fast path (what `grasp export` does) holds direct convolutions, not the Winograd
+/// kernels' results for the example it was traced with: on another input it gives the model's
+/// outputs.
+#[test]
+fn traced_fast_path_takes_other_inputs() {
+    let cfg = NetConfig::grconvnet(4);
+    let (vs, _net) = trained(&cfg, 32);
+    let fast = InferenceModel::from_trained(&vs, &cfg, Device::Cpu, Precision::Fp32).unwrap();
+    assert!(fast.options().winograd);
+    let example = Tensor::zeros([1, 4, 32, 32], (Kind::Float, Device::Cpu));
+    let mut closure = |inputs: &[Tensor]| vec![fast.forward(&inputs[0]).scales[0].quality.shallow_clone()];
+    let traced = tch::no_grad(|| tch::CModule::create_by_tracing("T", "forward", &[example], &mut closure))
+        .expect("tracing the fast path");
+    let x = Tensor::rand([1, 4, 32, 32], (Kind::Float, Device::Cpu));
+    let got = tch::no_grad(|| traced.forward_ts(&[x.shallow_clone()])).unwrap();
+    let e = rel_error(&got, &fast.forward(&x).scales[0].quality);
+    assert!(e <= 1e-4, "the traced module differs from the model by {e}");
+}
+
 #[test]
 fn bf16_path_stays_close() {
     let size = 32;

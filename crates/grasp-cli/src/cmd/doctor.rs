@@ -24,6 +24,8 @@ struct Report {
     precision_auto_cuda: Option<grasp_net::PrecisionDecision>,
     /// How the deformable conv samples on the CPU (the fused kernel, or tensor ops).
     deform_sampler_cpu: &'static str,
+    /// How CPU fp32 inference's Winograd convolutions transform (fused kernels, or tensor ops).
+    winograd_cpu: &'static str,
 }
 
 /// The folder of the libtorch this process actually loaded, read from its memory map (the rpath
@@ -59,6 +61,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         precision_auto_cuda: tch::Cuda::is_available()
             .then(|| grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cuda(0))),
         deform_sampler_cpu: grasp_net::deform::cpu_sampler(),
+        winograd_cpu: grasp_net::winograd::cpu_transforms(),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -77,6 +80,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             println!("                {} on CUDA ({})", p.precision.name(), p.reason);
         }
         println!("deform conv:    {} on the CPU, tensor ops on CUDA", report.deform_sampler_cpu);
+        println!(
+            "winograd:       wide 3x3 and 9x9 convs of CPU fp32 inference, transforms: {}",
+            report.winograd_cpu
+        );
         println!("tensor check:   {}", if report.tensor_check { "ok" } else { "FAILED" });
     }
     let mut problems = Vec::new();

@@ -100,13 +100,13 @@ pub(crate) fn use_kernel(sampler: Sampler, device: Device, kind: Kind) -> bool {
 /// constants), while the tensor-op form is recorded op by op.
 #[cfg(grasp_native_deform)]
 #[allow(unsafe_code)]
-fn tracing() -> bool {
+pub(crate) fn tracing() -> bool {
     // SAFETY: a C function of no arguments that reads the tracer's thread-local state.
     unsafe { ffi::grasp_deform_tracing() }
 }
 
 #[cfg(not(grasp_native_deform))]
-fn tracing() -> bool {
+pub(crate) fn tracing() -> bool {
     false
 }
 

@@ -1,0 +1,44 @@
+// What the fused CPU kernels (deform_columns.cpp, winograd.cpp) share: instruction-set clones and
+// the error strings handed back to Rust.
+#pragma once
+
+#include <cstdlib>
+#include <cstring>
+
+// The kernels are written once and compiled into each instruction-set clone (GRASP_CLONES):
+// everything they call must be inlined there, or it runs as baseline x86-64 code.
+#define GRASP_INLINE __attribute__((always_inline))
+
+// One copy of each kernel per instruction set (AVX-512, AVX2, baseline), picked when the library
+// loads: the binary runs on any x86-64, and the channel loops use the widest vectors there are.
+#if defined(__x86_64__) && defined(__GNUC__)
+#define GRASP_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define GRASP_CLONES
+#endif
+
+namespace grasp {
+
+// A malloc'd copy of `what`, for the Rust side to free with the kernel's `*_free_error`.
+inline char* error_copy(const char* what) {
+  const size_t len = std::strlen(what);
+  char* out = static_cast<char*>(std::malloc(len + 1));
+  if (out) std::memcpy(out, what, len + 1);
+  return out;
+}
+
+}  // namespace grasp
+
+// The body of an extern "C" entry point: null on success, else the exception's message
+// (variadic, so that commas in the body survive the preprocessor).
+#define GRASP_TRY_RETURN_ERROR(name, ...)                           \
+  try {                                                             \
+    __VA_ARGS__;                                                    \
+    return nullptr;                                                 \
+  } catch (const c10::Error& e) {                                   \
+    return grasp::error_copy(e.what_without_backtrace());           \
+  } catch (const std::exception& e) {                               \
+    return grasp::error_copy(e.what());                             \
+  } catch (...) {                                                   \
+    return grasp::error_copy(name ": unknown C++ exception");       \
+  }
