@@ -6,11 +6,13 @@
 //! A stride-1 "same" convolution with a `3g x 3g` kernel is cut into `g x g` sub-kernels of 3x3,
 //! each an F(m x m, 3 x 3) Winograd convolution of the same input shifted by whole tiles. The
 //! sub-kernel shift is 3 pixels, so for `g > 1` the tile is 3 (F(3,3): 25 products per 9 outputs
-//! against 81 direct multiply-adds per output); for a plain 3x3 it is 4 (F(4,3): 36 per 16,
-//! 4x fewer). The input transform is done once and shared by all sub-kernels; their products are
-//! summed in the transform domain, so the output transform is done once too. The transforms are
-//! small dense matmuls (`kron(B^T, B^T)`, `kron(A^T, A^T)`) and the products batched GEMMs, all
-//! libtorch ops: nothing hand-vectorised to maintain.
+//! against 81 direct multiply-adds, 3.2x fewer); for a plain 3x3 it is 4 (F(4,3): 36 per 16
+//! against 144, 4x fewer). The input transform is done once and shared by all sub-kernels; their
+//! products are summed in the transform domain, so the output transform is done once too. The
+//! products are batched GEMMs (libtorch's); the transforms are the fused kernels of
+//! `csrc/winograd.cpp` where they were built (one pass over the tiles each way: as libtorch ops,
+//! small dense matmuls with `kron(B^T, B^T)` and `kron(A^T, A^T)` and their gathers and copies,
+//! the memory traffic ate most of the saving), and those libtorch ops otherwise.
 //!
 //! Numerics: F(4,3) in fp32 differs from the direct convolution by about 1e-5 relative (checked in
 //! the tests below), far inside what bf16 inference already accepts.
@@ -112,11 +114,11 @@ impl Winograd {
     /// Whether a convolution of this shape has a Winograd form here that pays: a square kernel of 3
     /// or 9, stride 1, dilation 1, "same" padding, and enough channels. The transforms move
     /// `(Cin + Cout)` values per pixel through memory, the GEMMs save work in `Cin * Cout`, so a
-    /// 3x3 needs `Cin * Cout >= 40 (Cin + Cout)`. Measured on the 2-core AVX2 EPYC (Winograd time
-    /// over oneDNN's direct conv, channels-last, batch 1): 128 -> 128 at 56 px 0.74, 128 -> 64
-    /// 0.84, 256 -> 64 0.83 (all kept); 64 -> 64 at 112 px 1.17, 32 -> 32 at 224 px 2.3, 32 -> 16
-    /// 3.3 (all left direct). The 9x9 (three times the saving per pixel) pays from 16 channels:
-    /// 32 -> 32 at 225 px about 0.7.
+    /// 3x3 needs `Cin * Cout >= 40 (Cin + Cout)`. Measured with the fused transforms on the 2-core
+    /// AVX2 EPYC (`examples/winograd_vs_conv.rs`: Winograd time over oneDNN's direct conv,
+    /// channels-last, batch 1): 128 -> 128 at 56 px 0.48, 128 -> 64 0.53, 256 -> 64 0.56 (kept);
+    /// 64 -> 64 at 112 px 0.84-1.31 between runs, 96 -> 32 0.99, 32 -> 32 at 224 px 1.7, 32 -> 16
+    /// 2.1 (left direct). The 9x9 pays from 16 channels: 32 -> 32 at 225 px 0.86.
     pub fn fits(weight_kcij: &[i64], stride: [i64; 2], padding: [i64; 2], dilation: [i64; 2]) -> bool {
         let &[k, c, kh, kw] = weight_kcij else { return false };
         let wide = match kh {
