@@ -355,7 +355,7 @@ extern "C" {
 // as (rows, columns); `bf16_cols` (f32 input only) stores the columns as bf16, for a bf16 matmul.
 // The shapes are checked by the caller (src/deform/op.rs); the kinds here.
 // Returns null and sets `*out` (a new tensor the caller owns), or an error message to free with
-// `grasp_deform_free_error`.
+// `grasp_native_free_error`.
 char* grasp_deform_columns(const at::Tensor* input, const at::Tensor* offset, const at::Tensor* mask,
                            const int64_t* geom, bool bf16_cols, at::Tensor** out) {
   GRASP_TRY_RETURN_ERROR("deform columns", {
@@ -374,7 +374,8 @@ char* grasp_deform_columns(const at::Tensor* input, const at::Tensor* offset, co
   })
 }
 
-void grasp_deform_free_error(char* message) { std::free(message); }
+// Frees an error message of any of the native kernels (this one's and csrc/winograd.cpp's).
+void grasp_native_free_error(char* message) { std::free(message); }
 
 // Whether the JIT tracer is recording on this thread: the kernel's loops are opaque to it (a
 // traced module would replay the example's columns as constants), so the caller samples with

@@ -19,7 +19,7 @@
 
 namespace grasp {
 
-// A malloc'd copy of `what`, for the Rust side to free with the kernel's `*_free_error`.
+// A malloc'd copy of `what`, for the Rust side to free with `grasp_native_free_error`.
 inline char* error_copy(const char* what) {
   const size_t len = std::strlen(what);
   char* out = static_cast<char*>(std::malloc(len + 1));

@@ -130,7 +130,7 @@ extern "C" {
 
 // V [a*a, n*rows*cols, C] of the input `x` ([n, C, h, w], f32, CPU, any layout). `geom`: m, pad,
 // rows, cols; `bt`: B^T, (m + 2)^2 floats. Null and `*out` set, or an error to free with
-// `grasp_winograd_free_error`.
+// `grasp_native_free_error` (deform_columns.cpp).
 char* grasp_winograd_input(const at::Tensor* x, const int64_t* geom, const float* bt, at::Tensor** out) {
   GRASP_TRY_RETURN_ERROR("winograd input", {
     check_f32_cpu(*x, "the input");
@@ -175,7 +175,5 @@ char* grasp_winograd_output(const at::Tensor* prod, const at::Tensor* bias, cons
     *out = new at::Tensor(std::move(y));
   })
 }
-
-void grasp_winograd_free_error(char* message) { std::free(message); }
 
 }  // extern "C"

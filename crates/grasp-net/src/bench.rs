@@ -5,7 +5,7 @@ use tch::{nn, Device, Kind, Tensor};
 
 use crate::config::NetConfig;
 use crate::error::NetError;
-use crate::inference::{InferenceModel, InferenceOptions, Precision};
+use crate::inference::{InferenceModel, InferenceOptions};
 use crate::model::NetOutput;
 use crate::net::try_mult_adds;
 
@@ -127,7 +127,7 @@ pub fn bench_infer(
         precision: cfg.options.precision.name().into(),
         layout: cfg.options.layout.name().into(),
         fold_bn: cfg.options.fold_bn,
-        winograd: cfg.options.winograd && device == Device::Cpu && cfg.options.precision == Precision::Fp32,
+        winograd: cfg.options.uses_winograd(),
         warmup: cfg.warmup,
         iters,
         median_ms,

@@ -84,9 +84,10 @@ pub struct InferenceOptions {
     pub precision: Precision,
     pub layout: Layout,
     pub fold_bn: bool,
-    /// Winograd forms of the stride-1 3x3 and 9x9 convolutions (CPU fp32 only; elsewhere this is
-    /// ignored): 2-4x fewer multiply-adds than oneDNN's direct convolutions, outputs within about
-    /// 1e-5 relative of them.
+    /// Winograd forms of the stride-1 3x3 and 9x9 convolutions where they apply
+    /// ([`InferenceOptions::uses_winograd`]: the CPU in fp32; elsewhere asking is ignored): 2-4x
+    /// fewer multiply-adds than oneDNN's direct convolutions, outputs within about 1e-5 relative
+    /// of them.
     #[serde(default)]
     pub winograd: bool,
 }
@@ -97,15 +98,20 @@ fn cpu() -> Device {
 
 impl InferenceOptions {
     /// The fastest path at `precision`: channels-last, folded batch norm, Winograd convolutions
-    /// on the CPU in fp32.
+    /// where they apply.
     pub fn fastest(device: Device, precision: Precision) -> Self {
-        let winograd = device == Device::Cpu && precision == Precision::Fp32;
-        Self { device, precision, layout: Layout::ChannelsLast, fold_bn: true, winograd }
+        Self { device, precision, layout: Layout::ChannelsLast, fold_bn: true, winograd: true }
     }
 
     /// What eager PyTorch does by default: NCHW, batch norm as a separate op, direct convolutions.
     pub fn eager(device: Device, precision: Precision) -> Self {
         Self { device, precision, layout: Layout::Nchw, fold_bn: false, winograd: false }
+    }
+
+    /// Whether the Winograd convolutions run: asked for, on the CPU, in fp32 (the one place that
+    /// decides; in bf16 its rounding would add to bf16's, and on CUDA cuDNN picks its own).
+    pub fn uses_winograd(&self) -> bool {
+        self.winograd && self.device == Device::Cpu && self.precision == Precision::Fp32
     }
 }
 
@@ -160,7 +166,7 @@ impl InferenceModel {
             kind: options.precision.kind(),
             channels_last: options.layout == Layout::ChannelsLast,
             fold_bn: options.fold_bn,
-            winograd: options.winograd,
+            winograd: options.uses_winograd(),
         };
         let net = tch::no_grad(|| net.convert(&cv));
         Ok(Self { net, cfg: cfg.clone(), options })

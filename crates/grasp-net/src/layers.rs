@@ -59,8 +59,8 @@ pub(crate) struct Converter {
     pub kind: Kind,
     pub channels_last: bool,
     pub fold_bn: bool,
-    /// Winograd forms of the convolutions that have one ([`Winograd::fits`]), used on the CPU in
-    /// fp32 only.
+    /// Winograd forms of the convolutions that have one ([`Winograd::fits`]); set only where they
+    /// run (`InferenceOptions::uses_winograd`: the CPU in fp32).
     pub winograd: bool,
 }
 
@@ -83,8 +83,7 @@ impl Converter {
     /// The Winograd form of a cross-correlation `[Cout, Cin, kh, kw]` (already converted) when
     /// this converter asks for one and the shape has one.
     fn winograd(&self, weight: &Tensor, bias: Option<&Tensor>, g: &ConvGeometry) -> Option<Box<Winograd>> {
-        let here = self.winograd && self.kind == Kind::Float && self.device == Device::Cpu;
-        (here && Winograd::fits(&weight.size(), g.stride, g.padding, g.dilation))
+        (self.winograd && Winograd::fits(&weight.size(), g.stride, g.padding, g.dilation))
             .then(|| Box::new(Winograd::new(weight, bias)))
     }
 }

@@ -171,15 +171,21 @@ impl Winograd {
         self.forward_with(x, native::BUILT)
     }
 
-    fn forward_with(&self, x: &Tensor, fused: bool) -> Tensor {
-        let [n, c, h, w] = x.size()[..] else { panic!("Winograd::forward takes a 4-D input") };
-        let (m, a, g) = (self.m, self.m + 2, self.grid);
-        let pad = (3 * g - 1) / 2;
-        let (th, tw) = ((h + m - 1) / m, (w + m - 1) / m);
+    /// The tiling of an `[n, C, h, w]` input, as the kernels take it: `[m, pad, rows, cols, n, h,
+    /// w]`, `rows x cols` tiles per image.
+    fn geometry(&self, [n, h, w]: [i64; 3]) -> [i64; 7] {
+        let (m, g) = (self.m, self.grid);
         // Room for the sub-kernel shifts: g - 1 more tiles each way, so that a valid tile's index
         // shifted in the flattened grid stays inside its own image and row.
-        let (rows, cols) = (th + g - 1, tw + g - 1);
-        let geom = [m, pad, rows, cols, n, h, w];
+        let (rows, cols) = ((h + m - 1) / m + g - 1, (w + m - 1) / m + g - 1);
+        [m, (3 * g - 1) / 2, rows, cols, n, h, w]
+    }
+
+    fn forward_with(&self, x: &Tensor, fused: bool) -> Tensor {
+        let [n, c, h, w] = x.size()[..] else { panic!("Winograd::forward takes a 4-D input") };
+        let geom = self.geometry([n, h, w]);
+        let [m, pad, rows, cols, ..] = geom;
+        let (a, g) = (m + 2, self.grid);
         let fused_v = fused.then(|| native::input(x, &geom, &self.bt)).and_then(Result::ok);
         let v = fused_v.unwrap_or_else(|| {
             let xp = x.permute([0, 2, 3, 1]).constant_pad_nd([
@@ -238,6 +244,8 @@ mod native {
     use tch::Tensor;
     use torch_sys::C_tensor;
 
+    use crate::deform::kernel_result as result;
+
     pub const BUILT: bool = true;
 
     extern "C" {
@@ -254,20 +262,6 @@ mod native {
             at: *const f32,
             out: *mut *mut C_tensor,
         ) -> *mut c_char;
-        fn grasp_winograd_free_error(message: *mut c_char);
-    }
-
-    /// The tensor a kernel made, or its error message.
-    fn result(error: *mut c_char, out: *mut C_tensor) -> Result<Tensor, String> {
-        if error.is_null() {
-            // SAFETY: a null error means `out` is a new at::Tensor, which the Tensor now owns
-            // (tch frees it with `at_free`).
-            return Ok(unsafe { Tensor::from_ptr(out) });
-        }
-        // SAFETY: a non-null error is a NUL-terminated string the kernel malloc'd for us to free.
-        let message = unsafe { std::ffi::CStr::from_ptr(error) }.to_string_lossy().into_owned();
-        unsafe { grasp_winograd_free_error(error) };
-        Err(message)
     }
 
     /// V `[a², tiles, C]`; `geom` is `[m, pad, rows, cols, ..]`, `bt` holds `(m + 2)²` floats.
@@ -346,8 +340,7 @@ mod tests {
         let wg = Winograd::new(&weight, b.as_ref());
         if native::BUILT {
             // The fused kernels really run (forward would fall back to ops on an error).
-            let (m, g) = (wg.m, wg.grid);
-            let geom = [m, (3 * g - 1) / 2, (h + m - 1) / m + g - 1, (w + m - 1) / m + g - 1, batch, h, w];
+            let geom = wg.geometry([batch, h, w]);
             let v = native::input(&x, &geom, &wg.bt).expect("the fused input transform");
             let bad = native::output(&v, &Tensor::zeros([cout + 1], opts), &geom, &wg.at);
             assert!(bad.unwrap_err().contains("do not match"), "a shape mismatch is an error");

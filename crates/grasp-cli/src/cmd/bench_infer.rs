@@ -67,8 +67,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let device = grasp_net::parse_device(&args.device)?;
     let precision: Precision = args.precision.parse()?;
     let layout: Layout = args.layout.parse()?;
-    let winograd = !args.no_winograd && InferenceOptions::fastest(device, precision).winograd;
-    let options = InferenceOptions { device, precision, layout, fold_bn: !args.no_fold_bn, winograd };
+    let options = InferenceOptions {
+        device,
+        precision,
+        layout,
+        fold_bn: !args.no_fold_bn,
+        winograd: !args.no_winograd,
+    };
     if args.against_pytorch {
         return against_pytorch(&args, options);
     }

@@ -23,7 +23,7 @@ mod ffi {
             bf16_cols: bool,
             out: *mut *mut C_tensor,
         ) -> *mut c_char;
-        pub fn grasp_deform_free_error(message: *mut c_char);
+        pub fn grasp_native_free_error(message: *mut c_char);
         pub fn grasp_deform_tracing() -> bool;
     }
 }
@@ -141,14 +141,27 @@ pub(crate) fn columns(
             &mut out,
         )
     };
+    kernel_result(error, out).map_err(NetError::Shape)
+}
+
+/// What a native kernel's entry point (`csrc/*.cpp`, `GRASP_TRY_RETURN_ERROR`) handed back: the
+/// tensor it made when `error` is null, else its message (freed here). The one place that takes
+/// ownership of either, for this kernel and Winograd's transforms (`crate::winograd`).
+#[cfg(grasp_native_deform)]
+#[allow(unsafe_code)]
+pub(crate) fn kernel_result(
+    error: *mut std::os::raw::c_char,
+    out: *mut torch_sys::C_tensor,
+) -> Result<Tensor, String> {
     if error.is_null() {
-        // SAFETY: see above; a null error means `out` was set.
+        // SAFETY: a null error means the kernel set `out` to a new at::Tensor, which the returned
+        // `Tensor` now owns (tch frees it with `at_free`, i.e. `delete`).
         return Ok(unsafe { Tensor::from_ptr(out) });
     }
     // SAFETY: a non-null error is a NUL-terminated string the kernel malloc'd for us to free.
     let message = unsafe { std::ffi::CStr::from_ptr(error) }.to_string_lossy().into_owned();
-    unsafe { ffi::grasp_deform_free_error(error) };
-    Err(NetError::Shape(message))
+    unsafe { ffi::grasp_native_free_error(error) };
+    Err(message)
 }
 
 #[cfg(not(grasp_native_deform))]
