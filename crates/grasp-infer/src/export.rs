@@ -53,12 +53,15 @@ pub fn output_channels(out: &NetOutput) -> Vec<String> {
 }
 
 /// The inference model of a checkpoint, as traced (fp32 on the CPU, direct convolutions: under
-/// the tracer the Winograd ones give way to them anyway, so this model computes exactly what the
+/// the tracer the Winograd and FFT ones give way to them anyway, so this model computes exactly what the
 /// exported module does).
 pub fn inference_model(ckpt: &ModelCheckpoint) -> Result<InferenceModel> {
     let (vs, _) = ckpt.load_model(Device::Cpu)?;
-    let options =
-        InferenceOptions { winograd: false, ..InferenceOptions::fastest(Device::Cpu, Precision::Fp32) };
+    let options = InferenceOptions {
+        winograd: false,
+        fft: false,
+        ..InferenceOptions::fastest(Device::Cpu, Precision::Fp32)
+    };
     Ok(InferenceModel::with_options(&vs, &ckpt.meta.net, options)?)
 }
 

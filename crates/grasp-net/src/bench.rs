@@ -35,6 +35,8 @@ pub struct BenchReport {
     pub fold_bn: bool,
     /// Whether the stride-1 3x3 and 9x9 convolutions ran as Winograd.
     pub winograd: bool,
+    /// Whether the large-kernel (9x9) convolutions ran as FFT.
+    pub fft: bool,
     pub warmup: usize,
     pub iters: usize,
     pub median_ms: f64,
@@ -128,6 +130,7 @@ pub fn bench_infer(
         layout: cfg.options.layout.name().into(),
         fold_bn: cfg.options.fold_bn,
         winograd: cfg.options.uses_winograd(),
+        fft: cfg.options.uses_fft(),
         warmup: cfg.warmup,
         iters,
         median_ms,

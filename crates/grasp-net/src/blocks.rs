@@ -4,6 +4,7 @@ use tch::{nn, nn::Module, Tensor};
 use crate::config::AngleHead;
 use crate::deform::{ConvGeometry, DeformConfig, DeformConv2d};
 use crate::layers::{convert_linear, linear, BatchNorm2d, Conv2d, ConvBn, ConvOp, Converter, WeightInit};
+use crate::merged::MergedMaps;
 use crate::model::ScaleOutput;
 
 /// GR-ConvNet's residual block: `x + bn2(conv2(relu(bn1(conv1(x)))))`, 3x3 convs, no ReLU after
@@ -211,6 +212,8 @@ pub struct Head {
     pub quality: Conv2d,
     pub angle: AngleOut,
     pub width: Conv2d,
+    /// The three as one conv, in inference copies.
+    merged: Option<MergedMaps>,
 }
 
 impl Head {
@@ -221,10 +224,14 @@ impl Head {
             quality: one("quality", 1),
             angle: AngleOut::new(p, ["angle", "cos", "sin"], c, 1, angle, angle_bins, k),
             width: one("width", 1),
+            merged: None,
         }
     }
 
     pub fn forward(&self, x: &Tensor) -> ScaleOutput {
+        if let Some(m) = &self.merged {
+            return m.forward(x);
+        }
         let mut out = ScaleOutput {
             quality: self.quality.forward(x),
             angle: None,
@@ -245,6 +252,7 @@ impl Head {
             quality: self.quality.convert(cv),
             angle: self.angle.convert(cv),
             width: self.width.convert(cv),
+            merged: Some(MergedMaps::new(&self.quality, &self.angle, &self.width, cv)),
         }
     }
 }

@@ -21,6 +21,7 @@ use crate::blocks::{AngleOut, ResBlock};
 use crate::config::NetConfig;
 use crate::deform::ConvGeometry;
 use crate::layers::{BatchNorm2d, Conv2d, ConvBn, ConvOp, ConvTranspose2d, Converter, WeightInit};
+use crate::merged::MergedMaps;
 use crate::model::{GraspModel, NetOutput, ScaleOutput};
 
 pub(crate) struct GrConvNet {
@@ -35,6 +36,8 @@ pub(crate) struct GrConvNet {
     pos: Conv2d,
     angle: AngleOut,
     width: Conv2d,
+    /// `pos`, `angle` and `width` as one conv, in inference copies.
+    merged: Option<MergedMaps>,
 }
 
 impl GrConvNet {
@@ -80,6 +83,7 @@ impl GrConvNet {
                 x,
             ),
             width: head("width_output"),
+            merged: None,
         }
     }
 
@@ -114,6 +118,7 @@ impl GrConvNet {
             pos: self.pos.convert(cv),
             angle: self.angle.convert(cv),
             width: self.width.convert(cv),
+            merged: Some(MergedMaps::new(&self.pos, &self.angle, &self.width, cv)),
         }
     }
 }
@@ -129,6 +134,9 @@ impl GraspModel for GrConvNet {
         x = self.conv4.forward_t(&x, train).relu_();
         x = self.conv5.forward_t(&x, train).relu_();
         x = self.conv6.forward(&x);
+        if let Some(m) = &self.merged {
+            return NetOutput { scales: vec![m.forward(&x)] };
+        }
         let mut scale = ScaleOutput {
             quality: self.pos.forward(&x),
             angle: None,

@@ -90,6 +90,11 @@ pub struct InferenceOptions {
     /// of them.
     #[serde(default)]
     pub winograd: bool,
+    /// FFT forms of the large-kernel (9x9) convolutions ([`InferenceOptions::uses_fft`]: the CPU
+    /// in fp32), taken before their Winograd forms: about 1/20 of the direct convolution's
+    /// multiply-adds in its products, outputs within about 1e-6 relative.
+    #[serde(default)]
+    pub fft: bool,
 }
 
 fn cpu() -> Device {
@@ -97,21 +102,31 @@ fn cpu() -> Device {
 }
 
 impl InferenceOptions {
-    /// The fastest path at `precision`: channels-last, folded batch norm, Winograd convolutions
-    /// where they apply.
+    /// The fastest path at `precision`: channels-last, folded batch norm, FFT and Winograd
+    /// convolutions where they apply.
     pub fn fastest(device: Device, precision: Precision) -> Self {
-        Self { device, precision, layout: Layout::ChannelsLast, fold_bn: true, winograd: true }
+        Self { device, precision, layout: Layout::ChannelsLast, fold_bn: true, winograd: true, fft: true }
     }
 
     /// What eager PyTorch does by default: NCHW, batch norm as a separate op, direct convolutions.
     pub fn eager(device: Device, precision: Precision) -> Self {
-        Self { device, precision, layout: Layout::Nchw, fold_bn: false, winograd: false }
+        Self { device, precision, layout: Layout::Nchw, fold_bn: false, winograd: false, fft: false }
     }
 
     /// Whether the Winograd convolutions run: asked for, on the CPU, in fp32 (the one place that
     /// decides; in bf16 its rounding would add to bf16's, and on CUDA cuDNN picks its own).
     pub fn uses_winograd(&self) -> bool {
-        self.winograd && self.device == Device::Cpu && self.precision == Precision::Fp32
+        self.winograd && self.cpu_fp32()
+    }
+
+    /// Whether the FFT convolutions run: asked for, on the CPU, in fp32 (as Winograd, for the
+    /// same reasons).
+    pub fn uses_fft(&self) -> bool {
+        self.fft && self.cpu_fp32()
+    }
+
+    fn cpu_fp32(&self) -> bool {
+        self.device == Device::Cpu && self.precision == Precision::Fp32
     }
 }
 
@@ -167,6 +182,7 @@ impl InferenceModel {
             channels_last: options.layout == Layout::ChannelsLast,
             fold_bn: options.fold_bn,
             winograd: options.uses_winograd(),
+            fft: options.uses_fft(),
         };
         let net = tch::no_grad(|| net.convert(&cv));
         Ok(Self { net, cfg: cfg.clone(), options })

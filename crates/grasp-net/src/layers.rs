@@ -7,7 +7,7 @@
 use tch::{nn, Device, Kind, Tensor};
 
 use crate::deform::{ConvGeometry, DeformConv2d};
-use crate::winograd::Winograd;
+use crate::fastconv::FastConv;
 
 /// PyTorch's `BatchNorm2d` defaults.
 pub const BN_EPS: f64 = 1e-5;
@@ -59,9 +59,11 @@ pub(crate) struct Converter {
     pub kind: Kind,
     pub channels_last: bool,
     pub fold_bn: bool,
-    /// Winograd forms of the convolutions that have one ([`Winograd::fits`]); set only where they
-    /// run (`InferenceOptions::uses_winograd`: the CPU in fp32).
+    /// Winograd forms of the convolutions that have one ([`crate::winograd::Winograd::fits`]) and
+    /// FFT forms of the large kernels ([`crate::fftconv::FftConv::fits`]); set only where they run
+    /// (`InferenceOptions::uses_winograd`, `uses_fft`: the CPU in fp32).
     pub winograd: bool,
+    pub fft: bool,
 }
 
 impl Converter {
@@ -80,19 +82,11 @@ impl Converter {
         t.as_ref().map(|t| self.tensor(t))
     }
 
-    /// The Winograd form of a cross-correlation `[Cout, Cin, kh, kw]` (already converted) when
-    /// this converter asks for one and the shape has one.
-    fn winograd(&self, weight: &Tensor, bias: Option<&Tensor>, g: &ConvGeometry) -> Option<Box<Winograd>> {
-        (self.winograd && Winograd::fits(&weight.size(), g.stride, g.padding, g.dilation))
-            .then(|| Box::new(Winograd::new(weight, bias)))
+    /// The fast form of a cross-correlation `[Cout, Cin, kh, kw]` (already converted) that this
+    /// converter asks for and the shape has, if any.
+    fn fast(&self, weight: &Tensor, bias: Option<&Tensor>, g: &ConvGeometry) -> Option<Box<FastConv>> {
+        FastConv::choose(weight, bias, g, self.winograd, self.fft)
     }
-}
-
-/// Whether `x` can take a layer's Winograd path (built for CPU fp32 4-D inputs). Not under the
-/// JIT tracer (`grasp export`): its fused transforms are opaque to it, and a traced module should
-/// hold plain convolutions that any libtorch runs.
-fn winograd_input(x: &Tensor) -> bool {
-    x.kind() == Kind::Float && x.device() == Device::Cpu && x.dim() == 4 && !crate::deform::tracing()
 }
 
 /// A 2-D convolution.
@@ -101,8 +95,8 @@ pub struct Conv2d {
     pub weight: Tensor,
     pub bias: Option<Tensor>,
     pub geometry: ConvGeometry,
-    /// The same convolution as Winograd, in inference copies that asked for it.
-    pub(crate) winograd: Option<Box<Winograd>>,
+    /// The same convolution as Winograd or FFT, in inference copies that asked for it.
+    pub(crate) fast: Option<Box<FastConv>>,
 }
 
 impl Conv2d {
@@ -118,12 +112,12 @@ impl Conv2d {
         let fan_in = cin * kernel * kernel;
         let weight = init_weight(p, &[cout, cin, kernel, kernel], fan_in, cout * kernel * kernel, init);
         let bias = bias.then(|| init_bias(p, cout, fan_in, init));
-        Self { weight, bias, geometry, winograd: None }
+        Self { weight, bias, geometry, fast: None }
     }
 
     pub fn forward(&self, x: &Tensor) -> Tensor {
-        if let Some(w) = self.winograd.as_ref().filter(|_| winograd_input(x)) {
-            return w.forward(x);
+        if let Some(f) = self.fast.as_ref().filter(|_| FastConv::takes(x)) {
+            return f.forward(x);
         }
         let g = &self.geometry;
         x.conv2d(&self.weight, self.bias.as_ref(), g.stride, g.padding, g.dilation, 1)
@@ -146,9 +140,14 @@ impl Conv2d {
     }
 
     /// An inference conv from converted weights.
-    fn converted(weight: Tensor, bias: Option<Tensor>, geometry: ConvGeometry, cv: &Converter) -> Self {
-        let winograd = cv.winograd(&weight, bias.as_ref(), &geometry);
-        Self { weight, bias, geometry, winograd }
+    pub(crate) fn converted(
+        weight: Tensor,
+        bias: Option<Tensor>,
+        geometry: ConvGeometry,
+        cv: &Converter,
+    ) -> Self {
+        let fast = cv.fast(&weight, bias.as_ref(), &geometry);
+        Self { weight, bias, geometry, fast }
     }
 }
 
@@ -160,9 +159,9 @@ pub struct ConvTranspose2d {
     pub stride: i64,
     pub padding: i64,
     pub output_padding: i64,
-    /// A stride-1 transposed conv is a conv with the kernel flipped: its Winograd form, in
+    /// A stride-1 transposed conv is a conv with the kernel flipped: its Winograd or FFT form, in
     /// inference copies that asked for it.
-    pub(crate) winograd: Option<Box<Winograd>>,
+    pub(crate) fast: Option<Box<FastConv>>,
 }
 
 impl ConvTranspose2d {
@@ -181,12 +180,12 @@ impl ConvTranspose2d {
         let fan_in = cout * kernel * kernel;
         let weight = init_weight(p, &[cin, cout, kernel, kernel], fan_in, cin * kernel * kernel, init);
         let bias = bias.then(|| init_bias(p, cout, fan_in, init));
-        Self { weight, bias, stride, padding, output_padding, winograd: None }
+        Self { weight, bias, stride, padding, output_padding, fast: None }
     }
 
     pub fn forward(&self, x: &Tensor) -> Tensor {
-        if let Some(w) = self.winograd.as_ref().filter(|_| winograd_input(x)) {
-            return w.forward(x);
+        if let Some(f) = self.fast.as_ref().filter(|_| FastConv::takes(x)) {
+            return f.forward(x);
         }
         x.conv_transpose2d(
             &self.weight,
@@ -213,11 +212,11 @@ impl ConvTranspose2d {
     /// An inference copy of this geometry with converted weights.
     fn converted(&self, weight: Tensor, bias: Option<Tensor>, cv: &Converter) -> Self {
         let k = weight.size()[2];
-        let winograd = (self.stride == 1 && self.output_padding == 0)
+        let fast = (self.stride == 1 && self.output_padding == 0)
             .then(|| weight.transpose(0, 1).flip([2, 3]))
-            .and_then(|w| cv.winograd(&w, bias.as_ref(), &ConvGeometry::square(1, k - 1 - self.padding, 1)));
+            .and_then(|w| cv.fast(&w, bias.as_ref(), &ConvGeometry::square(1, k - 1 - self.padding, 1)));
         let (stride, padding, output_padding) = (self.stride, self.padding, self.output_padding);
-        Self { weight, bias, stride, padding, output_padding, winograd }
+        Self { weight, bias, stride, padding, output_padding, fast }
     }
 }
 

@@ -64,6 +64,7 @@ fn fast_fp32_path_equals_the_plain_path() {
         assert_eq!(fast.options().layout, Layout::ChannelsLast);
         assert!(fast.options().fold_bn);
         assert!(fast.options().winograd, "fp32 on the CPU takes the Winograd convolutions");
+        assert!(fast.options().fft, "and the FFT ones");
         let out = fast.forward(&x);
         let e = max_rel(&out, &plain);
         assert!(e <= 1e-4, "{name}: fast path differs from the plain path by {e}");
@@ -75,15 +76,21 @@ fn fast_fp32_path_equals_the_plain_path() {
             continue;
         }
         // Folding alone, channels-last alone, and direct convolutions are exact too.
-        let direct =
-            InferenceOptions { winograd: false, ..InferenceOptions::fastest(Device::Cpu, Precision::Fp32) };
+        let fastest = InferenceOptions::fastest(Device::Cpu, Precision::Fp32);
+        let direct = InferenceOptions { winograd: false, fft: false, ..fastest };
         let direct_out = InferenceModel::with_options(&vs, &cfg, direct).unwrap().forward(&x);
+        let no_fft = InferenceOptions { fft: false, ..fastest };
+        let no_fft_out = InferenceModel::with_options(&vs, &cfg, no_fft).unwrap().forward(&x);
         if name.starts_with("grconvnet") {
-            // Its 128-channel 3x3s and 9x9 have Winograd forms: the fast path really took them.
-            assert!(max_rel(&out, &direct_out) > 0.0, "{name}: Winograd output is bit-identical to direct");
+            // Its 128-channel 3x3s have Winograd forms and its 9x9 an FFT one (Winograd without
+            // FFT): the fast paths really took them.
+            assert!(max_rel(&out, &direct_out) > 0.0, "{name}: fast output is bit-identical to direct");
+            assert!(max_rel(&out, &no_fft_out) > 0.0, "{name}: FFT output is bit-identical to Winograd");
         }
         for opts in [
             direct,
+            no_fft,
+            InferenceOptions { winograd: false, ..fastest },
             InferenceOptions { fold_bn: true, ..InferenceOptions::eager(Device::Cpu, Precision::Fp32) },
             InferenceOptions { fold_bn: false, ..InferenceOptions::fastest(Device::Cpu, Precision::Fp32) },
             InferenceOptions::eager(Device::Cpu, Precision::Fp32),

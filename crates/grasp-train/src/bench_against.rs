@@ -96,7 +96,10 @@ pub fn infer_against_pytorch(cfg: &AgainstConfig) -> Result<AgainstReport> {
     );
     let mut models = Vec::new();
     let mut report = empty_report(cfg, PassKind::Infer);
-    report.ours = format!("{} {}", cfg.options.precision.name(), cfg.options.layout.name());
+    let o = &cfg.options;
+    let algos = [(o.uses_winograd(), " winograd"), (o.uses_fft(), " fft")];
+    let algos: String = algos.iter().filter(|a| a.0).map(|a| a.1).collect();
+    report.ours = format!("{} {}{algos}", o.precision.name(), o.layout.name());
     for model in MODELS {
         let net = NetConfig::for_model(model, inputs);
         let vs = nn::VarStore::new(Device::Cpu);

@@ -32,6 +32,10 @@ pub struct Args {
     /// Winograd on the CPU in fp32).
     #[arg(long)]
     pub no_winograd: bool,
+    /// Direct (or, without --no-winograd, Winograd) 9x9 convolutions instead of FFT ones (by
+    /// default the large kernels run as FFT on the CPU in fp32).
+    #[arg(long)]
+    pub no_fft: bool,
     /// Timed forward passes (at least 50).
     #[arg(long, default_value_t = 50)]
     pub iters: usize,
@@ -73,6 +77,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         layout,
         fold_bn: !args.no_fold_bn,
         winograd: !args.no_winograd,
+        fft: !args.no_fft,
     };
     if args.against_pytorch {
         return against_pytorch(&args, options);
@@ -87,7 +92,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string(&report)?);
     } else {
         println!(
-            "{} {}x{} {} {} {}{}{} threads {}: median {:.2} ms, p90 {:.2} ms, {:.1} GFLOP/s; decode {:.2} ms",
+            "{} {}x{} {} {} {}{}{}{} threads {}: median {:.2} ms, p90 {:.2} ms, {:.1} GFLOP/s; decode {:.2} ms",
             report.model,
             report.size,
             report.size,
@@ -96,6 +101,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             report.layout,
             if report.fold_bn { " folded-BN" } else { "" },
             if report.winograd { " winograd" } else { "" },
+            if report.fft { " fft" } else { "" },
             report.threads,
             report.median_ms,
             report.p90_ms,

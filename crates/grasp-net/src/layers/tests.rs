@@ -22,6 +22,7 @@ fn check_fold(layer: ConvBn, x: &Tensor) {
         channels_last: false,
         fold_bn: true,
         winograd: false,
+        fft: false,
     };
     let folded = layer.convert(&cv);
     assert!(folded.bn.is_none(), "folding removes the batch norm");
