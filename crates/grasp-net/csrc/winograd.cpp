@@ -8,8 +8,13 @@
 // the output transform reads the GEMM's rows once and writes the channels-last result with its
 // bias. Not part of any autograd graph: inference only. `tests` in src/winograd.rs hold these
 // against the libtorch-op form and against conv2d.
+//
+// The same input transform also serves training (`Conv3x3` below): oneDNN's weight gradient of a
+// channels-last 3x3 ran at a third of its forward's speed here (docs/speed.md, stop 24), so the
+// training graph's 3x3s take their weight gradient in the Winograd domain instead.
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
+#include <torch/csrc/autograd/custom_function.h>
 
 #include <algorithm>
 #include <exception>
@@ -27,31 +32,34 @@ struct Tiles {
   int64_t count() const { return n * rows * cols; }
 };
 
-// V[tap, p, :] for tiles [begin, end): `bt` is B^T (a x a, row-major), `x` the channels-last
-// input, `zeros` a row of c zeros, `buf` a*a*c floats of scratch.
-GRASP_CLONES void input_tiles(const Tiles& t, const float* x, const float* bt, const float* zeros, float* v,
-                              float* buf, int64_t begin, int64_t end) {
+// V[tap, p, :] = (B^T d B)[tap] for tiles [begin, end), d the tile's `win x win` window (stride
+// m, from `pad` pixels above and left): `bt` is B^T (a x win, row-major), `x` the channels-last
+// input, `zeros` a row of c zeros, `buf` a*win*c floats of scratch. The input transform has
+// win = a; the weight gradient's transform of the output gradient (A dY A^T) has win = m, pad 0
+// and A (a x m) for B^T.
+GRASP_CLONES void input_tiles(const Tiles& t, int64_t win, const float* x, const float* bt, const float* zeros,
+                              float* v, float* buf, int64_t begin, int64_t end) {
   const int64_t a = t.a, c = t.c, tiles = t.count();
-  std::vector<const float*> src(a * a);
+  std::vector<const float*> src(win * win);
   for (int64_t p = begin; p < end; ++p) {
     const int64_t img = p / t.per_image(), r = (p / t.cols) % t.rows, q = p % t.cols;
-    for (int64_t i = 0; i < a; ++i) {
+    for (int64_t i = 0; i < win; ++i) {
       const int64_t y = r * t.m - t.pad + i;
-      for (int64_t j = 0; j < a; ++j) {
+      for (int64_t j = 0; j < win; ++j) {
         const int64_t xx = q * t.m - t.pad + j;
         const bool inside = y >= 0 && y < t.h && xx >= 0 && xx < t.w;
-        src[i * a + j] = inside ? x + ((img * t.h + y) * t.w + xx) * c : zeros;
+        src[i * win + j] = inside ? x + ((img * t.h + y) * t.w + xx) * c : zeros;
       }
     }
     // Rows first: buf[xi, j, :] = sum_i B^T[xi, i] d[i, j, :].
-    std::fill(buf, buf + a * a * c, 0.0f);
-    for (int64_t i = 0; i < a; ++i) {
+    std::fill(buf, buf + a * win * c, 0.0f);
+    for (int64_t i = 0; i < win; ++i) {
       for (int64_t xi = 0; xi < a; ++xi) {
-        const float b = bt[xi * a + i];
+        const float b = bt[xi * win + i];
         if (b == 0.0f) continue;
-        for (int64_t j = 0; j < a; ++j) {
-          const float* s = src[i * a + j];
-          float* o = buf + (xi * a + j) * c;
+        for (int64_t j = 0; j < win; ++j) {
+          const float* s = src[i * win + j];
+          float* o = buf + (xi * win + j) * c;
           for (int64_t k = 0; k < c; ++k) o[k] += b * s[k];
         }
       }
@@ -61,15 +69,29 @@ GRASP_CLONES void input_tiles(const Tiles& t, const float* x, const float* bt, c
       for (int64_t nu = 0; nu < a; ++nu) {
         float* o = v + ((xi * a + nu) * tiles + p) * c;
         std::fill(o, o + c, 0.0f);
-        for (int64_t j = 0; j < a; ++j) {
-          const float b = bt[nu * a + j];
+        for (int64_t j = 0; j < win; ++j) {
+          const float b = bt[nu * win + j];
           if (b == 0.0f) continue;
-          const float* s = buf + (xi * a + j) * c;
+          const float* s = buf + (xi * win + j) * c;
           for (int64_t k = 0; k < c; ++k) o[k] += b * s[k];
         }
       }
     }
   }
+}
+
+// The transform of `x` ([n, c, h, w], f32, channels-last contiguous) by input_tiles, as a new
+// [a*a, n*rows*cols, c] tensor.
+at::Tensor transform_tiles(const Tiles& t, int64_t win, const at::Tensor& x, const float* bt) {
+  at::Tensor v = at::empty({t.a * t.a, t.count(), t.c}, x.options().memory_format(at::MemoryFormat::Contiguous));
+  const std::vector<float> zeros(t.c, 0.0f);
+  const float* xp = x.data_ptr<float>();
+  float* vp = v.data_ptr<float>();
+  at::parallel_for(0, t.count(), 16, [&](int64_t b, int64_t e) {
+    std::vector<float> buf(t.a * win * t.c);
+    input_tiles(t, win, xp, bt, zeros.data(), vp, buf.data(), b, e);
+  });
+  return v;
 }
 
 // y = A^T M A + bias for tiles [begin, end) of the valid ones (`tiles_h x tiles_w` per image),
@@ -124,9 +146,94 @@ void check_f32_cpu(const at::Tensor& t, const char* what) {
               " must be f32 on the CPU, got ", t.scalar_type(), " on ", t.device());
 }
 
+// The F(m, 3) matrices of src/winograd.rs, for the weight gradient: B^T (a x a), A (a x m: the
+// transpose of A^T) and kron(G, G)^T ([9, a*a] f32, a tensor).
+struct Matrices {
+  std::vector<float> bt, a;
+  at::Tensor gg_t;
+};
+
+// dL/dW [k, c, 3, 3] of a stride-1 "same" 3x3 cross-correlation from its input `x` [n, c, h, w]
+// and output gradient `gy` [n, k, h, w], in the Winograd domain: dU[tap] = V[tap]^T dM[tap] with
+// V = B^T d B of the input tiles and dM = A dY A^T of the output gradient's, then
+// dW = kron(G, G)^T dU. A few images at a time, so V and dM stay near the cache; dU is summed.
+at::Tensor weight_grad(const at::Tensor& x, const at::Tensor& gy, int64_t m, const Matrices& mat) {
+  const at::Tensor xc = x.contiguous(at::MemoryFormat::ChannelsLast);
+  const at::Tensor gc = gy.contiguous(at::MemoryFormat::ChannelsLast);
+  const int64_t n = x.size(0), c = x.size(1), h = x.size(2), w = x.size(3), k = gy.size(1), a = m + 2;
+  const int64_t rows = (h + m - 1) / m, cols = (w + m - 1) / m;
+  // About 8 MB per transformed chunk.
+  const int64_t per_image = a * a * rows * cols * std::max(c, k) * 4;
+  const int64_t chunk = std::max<int64_t>(1, std::min<int64_t>(n, (8 << 20) / std::max<int64_t>(per_image, 1)));
+  at::Tensor du = at::zeros({a * a, c, k}, xc.options().memory_format(at::MemoryFormat::Contiguous));
+  for (int64_t i = 0; i < n; i += chunk) {
+    const int64_t nc = std::min(chunk, n - i);
+    const at::Tensor v = transform_tiles(Tiles{nc, c, h, w, m, a, 1, rows, cols}, a, xc.narrow(0, i, nc), mat.bt.data());
+    const at::Tensor dm = transform_tiles(Tiles{nc, k, h, w, m, a, 0, rows, cols}, m, gc.narrow(0, i, nc), mat.a.data());
+    du.baddbmm_(v.transpose(1, 2), dm);
+  }
+  return mat.gg_t.mm(du.view({a * a, c * k})).view({3, 3, c, k}).permute({3, 2, 0, 1}).contiguous();
+}
+
+// A stride-1 "same" 3x3 convolution for the training graph: oneDNN's forward and input gradient,
+// the weight gradient by weight_grad.
+struct Conv3x3 : public torch::autograd::Function<Conv3x3> {
+  static at::Tensor forward(torch::autograd::AutogradContext* ctx, const at::Tensor& x, const at::Tensor& w,
+                            const at::Tensor& bias, int64_t m, const Matrices* mat) {
+    ctx->save_for_backward({x, w});
+    ctx->saved_data["has_bias"] = bias.numel() > 0;
+    ctx->saved_data["m"] = m;
+    ctx->saved_data["mat"] = reinterpret_cast<int64_t>(mat);
+    const c10::optional<at::Tensor> b = bias.numel() > 0 ? c10::optional<at::Tensor>(bias) : c10::nullopt;
+    return at::convolution(x, w, b, {1, 1}, {1, 1}, {1, 1}, false, {0, 0}, 1);
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const at::Tensor &x = saved[0], &w = saved[1], &gy = grads[0];
+    const auto* mat = reinterpret_cast<const Matrices*>(ctx->saved_data["mat"].toInt());
+    at::Tensor gx, gw, gb;
+    if (gy.defined() && ctx->needs_input_grad(0)) {
+      gx = std::get<0>(at::convolution_backward(gy, x, w, c10::nullopt, {1, 1}, {1, 1}, {1, 1}, false, {0, 0}, 1,
+                                                {true, false, false}));
+    }
+    if (gy.defined() && ctx->needs_input_grad(1)) gw = weight_grad(x, gy, ctx->saved_data["m"].toInt(), *mat);
+    if (gy.defined() && ctx->saved_data["has_bias"].toBool() && ctx->needs_input_grad(2)) gb = gy.sum({0, 2, 3});
+    return {gx, gw, gb, at::Tensor(), at::Tensor()};
+  }
+};
+
 }  // namespace
 
 extern "C" {
+
+// The F(m, 3) matrices for grasp_conv3x3 (`bt`: (m + 2)^2 floats, `a`: (m + 2) m floats, the
+// transpose of A^T; `gg_t`: kron(G, G)^T, [9, (m + 2)^2] f32), for the life of the process (the
+// caller makes them once). Null on a bad `gg_t`.
+void* grasp_conv3x3_matrices(int64_t m, const float* bt, const float* a, const at::Tensor* gg_t) {
+  const int64_t n = m + 2;
+  if (gg_t->scalar_type() != at::kFloat || gg_t->dim() != 2 || gg_t->size(0) != 9 || gg_t->size(1) != n * n) {
+    return nullptr;
+  }
+  return new Matrices{std::vector<float>(bt, bt + n * n), std::vector<float>(a, a + n * m), gg_t->contiguous()};
+}
+
+// conv2d(x, w, bias, stride 1, padding 1) tracked by autograd, its weight gradient in the
+// Winograd domain (`mat` from grasp_conv3x3_matrices, alive as long as the graph). `x` [n, c, h,
+// w] and `w` [k, c, 3, 3] f32 on the CPU; `bias` [k] or empty.
+char* grasp_conv3x3(const at::Tensor* x, const at::Tensor* w, const at::Tensor* bias, int64_t m, const void* mat,
+                    at::Tensor** out) {
+  GRASP_TRY_RETURN_ERROR("conv3x3", {
+    check_f32_cpu(*x, "the input");
+    check_f32_cpu(*w, "the weight");
+    TORCH_CHECK(x->dim() == 4 && w->dim() == 4 && w->size(1) == x->size(1) && w->size(2) == 3 && w->size(3) == 3,
+                "conv3x3: input ", x->sizes(), " and weight ", w->sizes(), " are not a 3x3 convolution");
+    TORCH_CHECK(mat != nullptr, "conv3x3: no transform matrices");
+    at::Tensor y = Conv3x3::apply(*x, *w, *bias, m, static_cast<const Matrices*>(mat));
+    *out = new at::Tensor(std::move(y));
+  })
+}
 
 // V [a*a, n*rows*cols, C] of the input `x` ([n, C, h, w], f32, CPU, any layout). `geom`: m, pad,
 // rows, cols; `bt`: B^T, (m + 2)^2 floats. Null and `*out` set, or an error to free with
@@ -135,16 +242,7 @@ char* grasp_winograd_input(const at::Tensor* x, const int64_t* geom, const float
   GRASP_TRY_RETURN_ERROR("winograd input", {
     check_f32_cpu(*x, "the input");
     const Tiles t = tiles_of(*x, geom);
-    const at::Tensor xc = x->contiguous(at::MemoryFormat::ChannelsLast);
-    at::Tensor v = at::empty({t.a * t.a, t.count(), t.c}, xc.options());
-    const std::vector<float> zeros(t.c, 0.0f);
-    const float* xp = xc.data_ptr<float>();
-    float* vp = v.data_ptr<float>();
-    at::parallel_for(0, t.count(), 16, [&](int64_t b, int64_t e) {
-      std::vector<float> buf(t.a * t.a * t.c);
-      input_tiles(t, xp, bt, zeros.data(), vp, buf.data(), b, e);
-    });
-    *out = new at::Tensor(std::move(v));
+    *out = new at::Tensor(transform_tiles(t, t.a, x->contiguous(at::MemoryFormat::ChannelsLast), bt));
   })
 }
 

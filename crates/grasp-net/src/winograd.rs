@@ -16,7 +16,77 @@
 //!
 //! Numerics: F(4,3) in fp32 differs from the direct convolution by about 1e-5 relative (checked in
 //! the tests below), far inside what bf16 inference already accepts.
+//!
+//! Training takes F(4,3) too, for one part: [`conv3x3_train`], the training graph's stride-1
+//! "same" 3x3s with oneDNN's forward and input gradient and the weight gradient in the Winograd
+//! domain (`csrc/winograd.cpp`), where oneDNN's channels-last weight gradient ran at a third of its
+//! forward's speed (docs/speed.md, stop 24).
+use std::sync::OnceLock;
 use tch::{Device, Kind, Tensor};
+
+use crate::deform::ConvGeometry;
+
+/// Set to `direct` to take oneDNN's weight gradients in the training graph's 3x3s instead of the
+/// Winograd-domain ones ([`conv3x3_train`]): for timing the two in one binary, and as a way
+/// around the kernel should it ever misbehave. Read once per process.
+pub const CONV_GRAD_ENV: &str = "GRASP_CONV_GRAD";
+
+fn winograd_grads_enabled() -> bool {
+    static ENABLED: OnceLock<bool> = OnceLock::new();
+    *ENABLED.get_or_init(|| match std::env::var(CONV_GRAD_ENV).as_deref() {
+        Err(_) | Ok("") | Ok("winograd") => true,
+        Ok("direct") => false,
+        Ok(other) => {
+            eprintln!("warning: {CONV_GRAD_ENV}={other:?} is neither winograd nor direct; using winograd");
+            true
+        }
+    })
+}
+
+/// A training-graph convolution `x * weight + bias` with stride 1, padding 1 and a 3x3 kernel,
+/// its weight gradient computed in the F(4,3) Winograd domain (`dW = kron(G, G)^T sum_tiles
+/// V^T (A dY A^T)`: 36 products per 16 outputs against 144 direct); forward and input gradient are
+/// oneDNN's, so the forward pass is the same as `conv2d`'s. `None` where it does not apply (another
+/// shape, not f32 on the CPU, under the JIT tracer, built without the kernels, or
+/// [`CONV_GRAD_ENV`] = `direct`): the caller takes `conv2d`.
+pub(crate) fn conv3x3_train(
+    x: &Tensor,
+    weight: &Tensor,
+    bias: Option<&Tensor>,
+    g: &ConvGeometry,
+) -> Option<Tensor> {
+    let applies = native::BUILT
+        && g.stride == [1, 1]
+        && g.padding == [1, 1]
+        && g.dilation == [1, 1]
+        && weight.dim() == 4
+        && weight.size()[2..] == [3, 3]
+        && x.dim() == 4
+        && [x.kind(), weight.kind()] == [Kind::Float; 2]
+        && x.device() == Device::Cpu
+        && weight.device() == Device::Cpu
+        && !crate::deform::tracing()
+        && winograd_grads_enabled();
+    if !applies {
+        return None;
+    }
+    static MATRICES: OnceLock<usize> = OnceLock::new();
+    let mats = *MATRICES.get_or_init(|| {
+        let (at, g) = F4.at_g();
+        let floats = |t: &Tensor| Vec::<f32>::try_from(t.to_kind(Kind::Float).contiguous().flatten(0, -1));
+        let (Ok(bt), Ok(a)) = (floats(&Tensor::from_slice(F4.bt)), floats(&at.tr())) else { return 0 };
+        native::conv3x3_matrices(F4.m, &bt, &a, &g.kron(&g).tr().to_kind(Kind::Float).contiguous())
+    });
+    let empty;
+    let bias = match bias {
+        Some(b) => b,
+        None => {
+            empty = Tensor::empty([0], (Kind::Float, Device::Cpu));
+            &empty
+        }
+    };
+    (mats != 0).then(|| native::conv3x3(x, weight, bias, F4.m, mats).ok()).flatten()
+}
 
 /// How the Winograd transforms run in this build, in words (`grasp doctor`).
 pub fn cpu_transforms() -> &'static str {
@@ -249,6 +319,15 @@ mod native {
     pub const BUILT: bool = true;
 
     extern "C" {
+        fn grasp_conv3x3_matrices(m: i64, bt: *const f32, a: *const f32, gg_t: *const C_tensor) -> usize;
+        fn grasp_conv3x3(
+            x: *const C_tensor,
+            w: *const C_tensor,
+            bias: *const C_tensor,
+            m: i64,
+            mats: usize,
+            out: *mut *mut C_tensor,
+        ) -> *mut c_char;
         fn grasp_winograd_input(
             x: *const C_tensor,
             geom: *const i64,
@@ -262,6 +341,23 @@ mod native {
             at: *const f32,
             out: *mut *mut C_tensor,
         ) -> *mut c_char;
+    }
+
+    /// The kernel's copy of the F(m, 3) matrices (`bt` (m + 2)², `a` (m + 2) m floats, `gg_t`
+    /// `[9, (m + 2)²]`), kept for the process; 0 when it rejects them.
+    pub fn conv3x3_matrices(m: i64, bt: &[f32], a: &[f32], gg_t: &Tensor) -> usize {
+        let n = (m + 2) as usize;
+        assert!(bt.len() == n * n && a.len() == n * m as usize, "F(m, 3) matrix sizes");
+        // SAFETY: the slices hold the (m + 2)² and (m + 2) m floats read; `gg_t` is live.
+        unsafe { grasp_conv3x3_matrices(m, bt.as_ptr(), a.as_ptr(), gg_t.as_ptr()) }
+    }
+
+    /// The autograd-tracked 3x3 convolution; `mats` from [`conv3x3_matrices`] (never freed).
+    pub fn conv3x3(x: &Tensor, w: &Tensor, bias: &Tensor, m: i64, mats: usize) -> Result<Tensor, String> {
+        let mut out = std::ptr::null_mut();
+        // SAFETY: live tensors; `mats` is a non-null handle the kernel made and never frees.
+        let error = unsafe { grasp_conv3x3(x.as_ptr(), w.as_ptr(), bias.as_ptr(), m, mats, &mut out) };
+        result(error, out)
     }
 
     /// V `[a², tiles, C]`; `geom` is `[m, pad, rows, cols, ..]`, `bt` holds `(m + 2)²` floats.
@@ -293,6 +389,14 @@ mod native {
     use tch::Tensor;
 
     pub const BUILT: bool = false;
+
+    pub fn conv3x3_matrices(_: i64, _: &[f32], _: &[f32], _: &Tensor) -> usize {
+        0
+    }
+
+    pub fn conv3x3(_: &Tensor, _: &Tensor, _: &Tensor, _: i64, _: usize) -> Result<Tensor, String> {
+        Err("built without the native kernels".into())
+    }
 
     pub fn input(_: &Tensor, _: &[i64; 7], _: &[f32]) -> Result<Tensor, String> {
         Err("built without the native kernels".into())
@@ -369,6 +473,45 @@ mod tests {
         check(16, 16, 9, 1, 29, 29, true);
         check(17, 20, 9, 2, 10, 14, false);
         check(16, 16, 9, 1, 3, 2, true);
+    }
+
+    /// The training 3x3: forward as conv2d's, input gradient as conv2d's, weight and bias
+    /// gradients within F(4,3)'s rounding of conv2d's; every tile remainder, batches, no bias, a
+    /// channels-last input.
+    #[test]
+    fn training_3x3_has_conv2d_gradients() {
+        tch::manual_seed(5);
+        let opts = (Kind::Float, Device::Cpu);
+        let g = ConvGeometry::square(1, 1, 1);
+        for (cout, cin, n, h, w, bias, cl) in
+            [(16, 8, 2, 13, 10, true, false), (8, 24, 3, 8, 8, false, true), (5, 3, 1, 1, 7, true, false)]
+        {
+            let weight = (Tensor::randn([cout, cin, 3, 3], opts) / 10.0).set_requires_grad(true);
+            let b = bias.then(|| Tensor::randn([cout], opts).set_requires_grad(true));
+            let x = Tensor::randn([n, cin, h, w], opts);
+            let x = if cl { crate::layers::to_channels_last(&x) } else { x }.set_requires_grad(true);
+            let dy = Tensor::randn([n, cout, h, w], opts);
+            let grads = |y: Tensor| {
+                let mut params = vec![&x, &weight];
+                params.extend(b.as_ref());
+                let gs = Tensor::run_backward(&[(y * &dy).sum(Kind::Float)], &params, false, false);
+                gs
+            };
+            let direct = x.conv2d(&weight, b.as_ref(), [1, 1], [1, 1], [1, 1], 1);
+            let ours = conv3x3_train(&x, &weight, b.as_ref(), &g);
+            assert_eq!(ours.is_some(), native::BUILT, "taken wherever the kernels were built");
+            let Some(ours) = ours else { continue };
+            assert_eq!(f64::try_from((&ours - &direct).abs().max()).unwrap(), 0.0, "the forward is conv2d's");
+            for (i, (a, d)) in grads(ours).iter().zip(grads(direct).iter()).enumerate() {
+                let err = rel_error(a, d);
+                assert!(err < 1e-5, "{cout}x{cin} on {n}x{h}x{w}: gradient {i} differs by {err}");
+            }
+        }
+        let x = Tensor::randn([1, 4, 8, 8], opts);
+        let w = Tensor::randn([4, 4, 3, 3], opts);
+        assert!(conv3x3_train(&x, &w, None, &ConvGeometry::square(2, 1, 1)).is_none(), "stride 2");
+        assert!(conv3x3_train(&x.to_kind(Kind::Double), &w, None, &g).is_none(), "f64");
+        assert!(conv3x3_train(&x, &Tensor::randn([4, 4, 1, 1], opts), None, &g).is_none(), "1x1");
     }
 
     #[test]
