@@ -146,21 +146,73 @@ void check_f32_cpu(const at::Tensor& t, const char* what) {
               " must be f32 on the CPU, got ", t.scalar_type(), " on ", t.device());
 }
 
-// The F(m, 3) matrices of src/winograd.rs, for the weight gradient: B^T (a x a), A (a x m: the
-// transpose of A^T) and kron(G, G)^T ([9, a*a] f32, a tensor).
+// The channels-last [n, K, h, w] output of the products `prod` ([a*a, n*rows*cols, K], f32,
+// contiguous) plus `bias` ([K]). `geom`: m, pad, rows, cols, n, h, w; `at`: A^T, m * (m + 2)
+// floats.
+at::Tensor output_transform(const at::Tensor& prod, const at::Tensor& bias, const int64_t* geom, const float* at) {
+  check_f32_cpu(prod, "the products");
+  check_f32_cpu(bias, "the bias");
+  const int64_t m = geom[0], n = geom[4], h = geom[5], w = geom[6], k = bias.numel();
+  const Tiles t{n, k, h, w, m, m + 2, geom[1], geom[2], geom[3]};
+  TORCH_CHECK(prod.dim() == 3 && prod.size(0) == t.a * t.a && prod.size(1) == t.count() && prod.size(2) == k &&
+                  prod.is_contiguous(),
+              "winograd output: products of shape ", prod.sizes(), " do not match the tiles");
+  const int64_t th = (h + m - 1) / m, tw = (w + m - 1) / m;
+  TORCH_CHECK(th <= t.rows && tw <= t.cols, "winograd output: more output tiles than tiles");
+  at::Tensor y = at::empty({n, k, h, w}, prod.options().memory_format(at::MemoryFormat::ChannelsLast));
+  const at::Tensor b = bias.contiguous();
+  const float* pp = prod.data_ptr<float>();
+  const float* bp = b.data_ptr<float>();
+  float* yp = y.data_ptr<float>();
+  at::parallel_for(0, n * th * tw, 16, [&](int64_t s, int64_t e) {
+    std::vector<float> buf(m * t.a * k);
+    output_tiles(t, k, th, tw, pp, at, bp, yp, buf.data(), s, e);
+  });
+  return y;
+}
+
+// The F(m, 3) matrices of src/winograd.rs for the training graph's 3x3s: B^T (a x a), A^T (m x a)
+// and A (a x m), kron(G, G) ([a*a, 9] f32) and its transpose.
 struct Matrices {
-  std::vector<float> bt, a;
-  at::Tensor gg_t;
+  int64_t m;
+  std::vector<float> bt, at, a;
+  at::Tensor gg, gg_t;
 };
+
+// The Winograd convolution (pad 1) of the channels-last `xc` [n, c, h, w] with `w` [k, c, 3, 3]
+// plus `bias` [k], and the input transform V it made.
+std::pair<at::Tensor, at::Tensor> winograd_conv(const at::Tensor& xc, const at::Tensor& w, const at::Tensor& bias,
+                                                const Matrices& mat) {
+  const int64_t n = xc.size(0), c = xc.size(1), h = xc.size(2), wd = xc.size(3), k = w.size(0);
+  const int64_t m = mat.m, a = m + 2, rows = (h + m - 1) / m, cols = (wd + m - 1) / m;
+  at::Tensor v = transform_tiles(Tiles{n, c, h, wd, m, a, 1, rows, cols}, a, xc, mat.bt.data());
+  const at::Tensor u = mat.gg.mm(w.permute({2, 3, 1, 0}).reshape({9, c * k})).view({a * a, c, k});
+  const int64_t geom[7] = {m, 1, rows, cols, n, h, wd};
+  at::Tensor y = output_transform(at::bmm(v, u), bias, geom, mat.at.data());
+  return {y, v};
+}
+
+// dL/dW [k, c, 3, 3] from dU [a*a, c, k]: kron(G, G)^T dU.
+at::Tensor weight_from(const at::Tensor& du, int64_t c, int64_t k, const Matrices& mat) {
+  const int64_t a = mat.m + 2;
+  return mat.gg_t.mm(du.view({a * a, c * k})).view({3, 3, c, k}).permute({3, 2, 0, 1}).contiguous();
+}
+
+// dM = A dY A^T of the channels-last output gradient `gc` [n, k, h, w]'s tiles.
+at::Tensor grad_tiles(const at::Tensor& gc, const Matrices& mat) {
+  const int64_t n = gc.size(0), k = gc.size(1), h = gc.size(2), w = gc.size(3), m = mat.m;
+  const Tiles t{n, k, h, w, m, m + 2, 0, (h + m - 1) / m, (w + m - 1) / m};
+  return transform_tiles(t, m, gc, mat.a.data());
+}
 
 // dL/dW [k, c, 3, 3] of a stride-1 "same" 3x3 cross-correlation from its input `x` [n, c, h, w]
 // and output gradient `gy` [n, k, h, w], in the Winograd domain: dU[tap] = V[tap]^T dM[tap] with
 // V = B^T d B of the input tiles and dM = A dY A^T of the output gradient's, then
 // dW = kron(G, G)^T dU. A few images at a time, so V and dM stay near the cache; dU is summed.
-at::Tensor weight_grad(const at::Tensor& x, const at::Tensor& gy, int64_t m, const Matrices& mat) {
+at::Tensor weight_grad(const at::Tensor& x, const at::Tensor& gy, const Matrices& mat) {
   const at::Tensor xc = x.contiguous(at::MemoryFormat::ChannelsLast);
   const at::Tensor gc = gy.contiguous(at::MemoryFormat::ChannelsLast);
-  const int64_t n = x.size(0), c = x.size(1), h = x.size(2), w = x.size(3), k = gy.size(1), a = m + 2;
+  const int64_t n = x.size(0), c = x.size(1), h = x.size(2), w = x.size(3), k = gy.size(1), m = mat.m, a = m + 2;
   const int64_t rows = (h + m - 1) / m, cols = (w + m - 1) / m;
   // About 8 MB per transformed chunk.
   const int64_t per_image = a * a * rows * cols * std::max(c, k) * 4;
@@ -169,23 +221,30 @@ at::Tensor weight_grad(const at::Tensor& x, const at::Tensor& gy, int64_t m, con
   for (int64_t i = 0; i < n; i += chunk) {
     const int64_t nc = std::min(chunk, n - i);
     const at::Tensor v = transform_tiles(Tiles{nc, c, h, w, m, a, 1, rows, cols}, a, xc.narrow(0, i, nc), mat.bt.data());
-    const at::Tensor dm = transform_tiles(Tiles{nc, k, h, w, m, a, 0, rows, cols}, m, gc.narrow(0, i, nc), mat.a.data());
-    du.baddbmm_(v.transpose(1, 2), dm);
+    du.baddbmm_(v.transpose(1, 2), grad_tiles(gc.narrow(0, i, nc), mat));
   }
-  return mat.gg_t.mm(du.view({a * a, c * k})).view({3, 3, c, k}).permute({3, 2, 0, 1}).contiguous();
+  return weight_from(du, c, k, mat);
 }
 
-// A stride-1 "same" 3x3 convolution for the training graph: oneDNN's forward and input gradient,
-// the weight gradient by weight_grad.
+// A stride-1 "same" 3x3 convolution for the training graph. Its weight gradient is always taken
+// in the Winograd domain (weight_grad); a `wide` one (src/winograd.rs `Winograd::fits`) also runs
+// its forward and input gradient as Winograd convolutions (the input gradient is the convolution
+// of the output gradient with the kernel flipped and transposed) and keeps the forward's V for
+// the weight gradient; a narrow one runs them as oneDNN's.
 struct Conv3x3 : public torch::autograd::Function<Conv3x3> {
   static at::Tensor forward(torch::autograd::AutogradContext* ctx, const at::Tensor& x, const at::Tensor& w,
-                            const at::Tensor& bias, int64_t m, const Matrices* mat) {
+                            const at::Tensor& bias, bool wide, const Matrices* mat) {
     ctx->save_for_backward({x, w});
     ctx->saved_data["has_bias"] = bias.numel() > 0;
-    ctx->saved_data["m"] = m;
     ctx->saved_data["mat"] = reinterpret_cast<int64_t>(mat);
-    const c10::optional<at::Tensor> b = bias.numel() > 0 ? c10::optional<at::Tensor>(bias) : c10::nullopt;
-    return at::convolution(x, w, b, {1, 1}, {1, 1}, {1, 1}, false, {0, 0}, 1);
+    if (!wide) {
+      const c10::optional<at::Tensor> b = bias.numel() > 0 ? c10::optional<at::Tensor>(bias) : c10::nullopt;
+      return at::convolution(x, w, b, {1, 1}, {1, 1}, {1, 1}, false, {0, 0}, 1);
+    }
+    const at::Tensor b = bias.numel() > 0 ? bias : at::zeros({w.size(0)}, w.options());
+    auto [y, v] = winograd_conv(x.contiguous(at::MemoryFormat::ChannelsLast), w.contiguous(), b, *mat);
+    ctx->saved_data["v"] = v;
+    return y;
   }
 
   static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
@@ -193,12 +252,27 @@ struct Conv3x3 : public torch::autograd::Function<Conv3x3> {
     const auto saved = ctx->get_saved_variables();
     const at::Tensor &x = saved[0], &w = saved[1], &gy = grads[0];
     const auto* mat = reinterpret_cast<const Matrices*>(ctx->saved_data["mat"].toInt());
+    const bool wide = ctx->saved_data.count("v") > 0;
     at::Tensor gx, gw, gb;
     if (gy.defined() && ctx->needs_input_grad(0)) {
-      gx = std::get<0>(at::convolution_backward(gy, x, w, c10::nullopt, {1, 1}, {1, 1}, {1, 1}, false, {0, 0}, 1,
-                                                {true, false, false}));
+      if (wide) {
+        const at::Tensor flipped = w.transpose(0, 1).flip({2, 3}).contiguous();
+        const at::Tensor zeros = at::zeros({w.size(1)}, w.options());
+        gx = winograd_conv(gy.contiguous(at::MemoryFormat::ChannelsLast), flipped, zeros, *mat).first;
+      } else {
+        gx = std::get<0>(at::convolution_backward(gy, x, w, c10::nullopt, {1, 1}, {1, 1}, {1, 1}, false, {0, 0}, 1,
+                                                  {true, false, false}));
+      }
     }
-    if (gy.defined() && ctx->needs_input_grad(1)) gw = weight_grad(x, gy, ctx->saved_data["m"].toInt(), *mat);
+    if (gy.defined() && ctx->needs_input_grad(1)) {
+      if (wide) {
+        const at::Tensor v = ctx->saved_data["v"].toTensor();
+        const at::Tensor dm = grad_tiles(gy.contiguous(at::MemoryFormat::ChannelsLast), *mat);
+        gw = weight_from(at::bmm(v.transpose(1, 2), dm), x.size(1), w.size(0), *mat);
+      } else {
+        gw = weight_grad(x, gy, *mat);
+      }
+    }
     if (gy.defined() && ctx->saved_data["has_bias"].toBool() && ctx->needs_input_grad(2)) gb = gy.sum({0, 2, 3});
     return {gx, gw, gb, at::Tensor(), at::Tensor()};
   }
@@ -208,29 +282,34 @@ struct Conv3x3 : public torch::autograd::Function<Conv3x3> {
 
 extern "C" {
 
-// The F(m, 3) matrices for grasp_conv3x3 (`bt`: (m + 2)^2 floats, `a`: (m + 2) m floats, the
-// transpose of A^T; `gg_t`: kron(G, G)^T, [9, (m + 2)^2] f32), for the life of the process (the
-// caller makes them once). Null on a bad `gg_t`.
-void* grasp_conv3x3_matrices(int64_t m, const float* bt, const float* a, const at::Tensor* gg_t) {
+// The F(m, 3) matrices for grasp_conv3x3 (`bt`: B^T, (m + 2)^2 floats; `at`: A^T, m (m + 2)
+// floats; `gg`: kron(G, G), [(m + 2)^2, 9] f32), for the life of the process (the caller makes
+// them once). Null on a bad `gg`.
+void* grasp_conv3x3_matrices(int64_t m, const float* bt, const float* at, const at::Tensor* gg) {
   const int64_t n = m + 2;
-  if (gg_t->scalar_type() != at::kFloat || gg_t->dim() != 2 || gg_t->size(0) != 9 || gg_t->size(1) != n * n) {
-    return nullptr;
+  if (gg->scalar_type() != at::kFloat || gg->dim() != 2 || gg->size(0) != n * n || gg->size(1) != 9) return nullptr;
+  std::vector<float> a(n * m);
+  for (int64_t i = 0; i < m; ++i) {
+    for (int64_t j = 0; j < n; ++j) a[j * m + i] = at[i * n + j];
   }
-  return new Matrices{std::vector<float>(bt, bt + n * n), std::vector<float>(a, a + n * m), gg_t->contiguous()};
+  return new Matrices{m, std::vector<float>(bt, bt + n * n), std::vector<float>(at, at + m * n), std::move(a),
+                      gg->contiguous(), gg->t().contiguous()};
 }
 
-// conv2d(x, w, bias, stride 1, padding 1) tracked by autograd, its weight gradient in the
-// Winograd domain (`mat` from grasp_conv3x3_matrices, alive as long as the graph). `x` [n, c, h,
-// w] and `w` [k, c, 3, 3] f32 on the CPU; `bias` [k] or empty.
-char* grasp_conv3x3(const at::Tensor* x, const at::Tensor* w, const at::Tensor* bias, int64_t m, const void* mat,
+// conv2d(x, w, bias, stride 1, padding 1) tracked by autograd, as Conv3x3 (`wide`: Winograd forward
+// and input gradient too; `mat` from grasp_conv3x3_matrices). `x` [n, c, h, w] and `w` [k, c, 3,
+// 3] f32 on the CPU; `bias` [k] or empty.
+char* grasp_conv3x3(const at::Tensor* x, const at::Tensor* w, const at::Tensor* bias, bool wide, const void* mat,
                     at::Tensor** out) {
   GRASP_TRY_RETURN_ERROR("conv3x3", {
     check_f32_cpu(*x, "the input");
     check_f32_cpu(*w, "the weight");
     TORCH_CHECK(x->dim() == 4 && w->dim() == 4 && w->size(1) == x->size(1) && w->size(2) == 3 && w->size(3) == 3,
                 "conv3x3: input ", x->sizes(), " and weight ", w->sizes(), " are not a 3x3 convolution");
+    TORCH_CHECK(bias->numel() == 0 || bias->numel() == w->size(0), "conv3x3: bias of ", bias->numel(),
+                " for ", w->size(0), " output channels");
     TORCH_CHECK(mat != nullptr, "conv3x3: no transform matrices");
-    at::Tensor y = Conv3x3::apply(*x, *w, *bias, m, static_cast<const Matrices*>(mat));
+    at::Tensor y = Conv3x3::apply(*x, *w, *bias, wide, static_cast<const Matrices*>(mat));
     *out = new at::Tensor(std::move(y));
   })
 }
@@ -251,27 +330,7 @@ char* grasp_winograd_input(const at::Tensor* x, const int64_t* geom, const float
 // floats.
 char* grasp_winograd_output(const at::Tensor* prod, const at::Tensor* bias, const int64_t* geom,
                             const float* at, at::Tensor** out) {
-  GRASP_TRY_RETURN_ERROR("winograd output", {
-    check_f32_cpu(*prod, "the products");
-    check_f32_cpu(*bias, "the bias");
-    const int64_t m = geom[0], n = geom[4], h = geom[5], w = geom[6], k = bias->numel();
-    const Tiles t{n, k, h, w, m, m + 2, geom[1], geom[2], geom[3]};
-    TORCH_CHECK(prod->dim() == 3 && prod->size(0) == t.a * t.a && prod->size(1) == t.count() &&
-                    prod->size(2) == k && prod->is_contiguous(),
-                "winograd output: products of shape ", prod->sizes(), " do not match the tiles");
-    const int64_t th = (h + m - 1) / m, tw = (w + m - 1) / m;
-    TORCH_CHECK(th <= t.rows && tw <= t.cols, "winograd output: more output tiles than tiles");
-    at::Tensor y = at::empty({n, k, h, w}, prod->options().memory_format(at::MemoryFormat::ChannelsLast));
-    const at::Tensor b = bias->contiguous();
-    const float* pp = prod->data_ptr<float>();
-    const float* bp = b.data_ptr<float>();
-    float* yp = y.data_ptr<float>();
-    at::parallel_for(0, n * th * tw, 16, [&](int64_t s, int64_t e) {
-      std::vector<float> buf(m * t.a * k);
-      output_tiles(t, k, th, tw, pp, at, bp, yp, buf.data(), s, e);
-    });
-    *out = new at::Tensor(std::move(y));
-  })
+  GRASP_TRY_RETURN_ERROR("winograd output", { *out = new at::Tensor(output_transform(*prod, *bias, geom, at)); })
 }
 
 }  // extern "C"

@@ -45,8 +45,10 @@ fn winograd_grads_enabled() -> bool {
 
 /// A training-graph convolution `x * weight + bias` with stride 1, padding 1 and a 3x3 kernel,
 /// its weight gradient computed in the F(4,3) Winograd domain (`dW = kron(G, G)^T sum_tiles
-/// V^T (A dY A^T)`: 36 products per 16 outputs against 144 direct); forward and input gradient are
-/// oneDNN's, so the forward pass is the same as `conv2d`'s. `None` where it does not apply (another
+/// V^T (A dY A^T)`: 36 products per 16 outputs against 144 direct). Where [`Winograd::fits`] takes
+/// the shape (wide) the forward and the input gradient run as Winograd convolutions too, the
+/// forward's V kept for the weight gradient; elsewhere they are oneDNN's, so the forward is
+/// `conv2d`'s. `None` where it does not apply (another
 /// shape, not f32 on the CPU, under the JIT tracer, built without the kernels, or
 /// [`CONV_GRAD_ENV`] = `direct`): the caller takes `conv2d`.
 pub(crate) fn conv3x3_train(
@@ -74,8 +76,8 @@ pub(crate) fn conv3x3_train(
     let mats = *MATRICES.get_or_init(|| {
         let (at, g) = F4.at_g();
         let floats = |t: &Tensor| Vec::<f32>::try_from(t.to_kind(Kind::Float).contiguous().flatten(0, -1));
-        let (Ok(bt), Ok(a)) = (floats(&Tensor::from_slice(F4.bt)), floats(&at.tr())) else { return 0 };
-        native::conv3x3_matrices(F4.m, &bt, &a, &g.kron(&g).tr().to_kind(Kind::Float).contiguous())
+        let (Ok(bt), Ok(at)) = (floats(&Tensor::from_slice(F4.bt)), floats(&at)) else { return 0 };
+        native::conv3x3_matrices(F4.m, &bt, &at, &g.kron(&g).to_kind(Kind::Float).contiguous())
     });
     let empty;
     let bias = match bias {
@@ -85,7 +87,8 @@ pub(crate) fn conv3x3_train(
             &empty
         }
     };
-    (mats != 0).then(|| native::conv3x3(x, weight, bias, F4.m, mats).ok()).flatten()
+    let wide = Winograd::fits(&weight.size(), g.stride, g.padding, g.dilation);
+    (mats != 0).then(|| native::conv3x3(x, weight, bias, wide, mats).ok()).flatten()
 }
 
 /// How the Winograd transforms run in this build, in words (`grasp doctor`).
@@ -94,6 +97,16 @@ pub fn cpu_transforms() -> &'static str {
         "fused kernels (csrc/winograd.cpp)"
     } else {
         "libtorch ops (built without the native kernels)"
+    }
+}
+
+/// How the training graph's 3x3s take their weight gradients on the CPU in fp32, in words
+/// (`grasp doctor`).
+pub fn training_weight_grads() -> &'static str {
+    match (native::BUILT, winograd_grads_enabled()) {
+        (true, true) => "Winograd F(4,3) domain (csrc/winograd.cpp)",
+        (true, false) => "oneDNN's (GRASP_CONV_GRAD=direct)",
+        (false, _) => "oneDNN's (built without the native kernels)",
     }
 }
 
@@ -319,12 +332,12 @@ mod native {
     pub const BUILT: bool = true;
 
     extern "C" {
-        fn grasp_conv3x3_matrices(m: i64, bt: *const f32, a: *const f32, gg_t: *const C_tensor) -> usize;
+        fn grasp_conv3x3_matrices(m: i64, bt: *const f32, at: *const f32, gg: *const C_tensor) -> usize;
         fn grasp_conv3x3(
             x: *const C_tensor,
             w: *const C_tensor,
             bias: *const C_tensor,
-            m: i64,
+            wide: bool,
             mats: usize,
             out: *mut *mut C_tensor,
         ) -> *mut c_char;
@@ -343,20 +356,20 @@ mod native {
         ) -> *mut c_char;
     }
 
-    /// The kernel's copy of the F(m, 3) matrices (`bt` (m + 2)², `a` (m + 2) m floats, `gg_t`
-    /// `[9, (m + 2)²]`), kept for the process; 0 when it rejects them.
-    pub fn conv3x3_matrices(m: i64, bt: &[f32], a: &[f32], gg_t: &Tensor) -> usize {
+    /// The kernel's copy of the F(m, 3) matrices (`bt` (m + 2)², `at` m (m + 2) floats, `gg`
+    /// `[(m + 2)², 9]`), kept for the process; 0 when it rejects them.
+    pub fn conv3x3_matrices(m: i64, bt: &[f32], at: &[f32], gg: &Tensor) -> usize {
         let n = (m + 2) as usize;
-        assert!(bt.len() == n * n && a.len() == n * m as usize, "F(m, 3) matrix sizes");
-        // SAFETY: the slices hold the (m + 2)² and (m + 2) m floats read; `gg_t` is live.
-        unsafe { grasp_conv3x3_matrices(m, bt.as_ptr(), a.as_ptr(), gg_t.as_ptr()) }
+        assert!(bt.len() == n * n && at.len() == n * m as usize, "F(m, 3) matrix sizes");
+        // SAFETY: the slices hold the (m + 2)² and m (m + 2) floats read; `gg` is live.
+        unsafe { grasp_conv3x3_matrices(m, bt.as_ptr(), at.as_ptr(), gg.as_ptr()) }
     }
 
     /// The autograd-tracked 3x3 convolution; `mats` from [`conv3x3_matrices`] (never freed).
-    pub fn conv3x3(x: &Tensor, w: &Tensor, bias: &Tensor, m: i64, mats: usize) -> Result<Tensor, String> {
+    pub fn conv3x3(x: &Tensor, w: &Tensor, bias: &Tensor, wide: bool, mats: usize) -> Result<Tensor, String> {
         let mut out = std::ptr::null_mut();
         // SAFETY: live tensors; `mats` is a non-null handle the kernel made and never frees.
-        let error = unsafe { grasp_conv3x3(x.as_ptr(), w.as_ptr(), bias.as_ptr(), m, mats, &mut out) };
+        let error = unsafe { grasp_conv3x3(x.as_ptr(), w.as_ptr(), bias.as_ptr(), wide, mats, &mut out) };
         result(error, out)
     }
 
@@ -394,7 +407,7 @@ mod native {
         0
     }
 
-    pub fn conv3x3(_: &Tensor, _: &Tensor, _: &Tensor, _: i64, _: usize) -> Result<Tensor, String> {
+    pub fn conv3x3(_: &Tensor, _: &Tensor, _: &Tensor, _: bool, _: usize) -> Result<Tensor, String> {
         Err("built without the native kernels".into())
     }
 
@@ -483,9 +496,14 @@ mod tests {
         tch::manual_seed(5);
         let opts = (Kind::Float, Device::Cpu);
         let g = ConvGeometry::square(1, 1, 1);
-        for (cout, cin, n, h, w, bias, cl) in
-            [(16, 8, 2, 13, 10, true, false), (8, 24, 3, 8, 8, false, true), (5, 3, 1, 1, 7, true, false)]
-        {
+        // Narrow (oneDNN forward and input gradient) and wide (all Winograd) shapes.
+        for (cout, cin, n, h, w, bias, cl) in [
+            (16, 8, 2, 13, 10, true, false),
+            (8, 24, 3, 8, 8, false, true),
+            (5, 3, 1, 1, 7, true, false),
+            (128, 96, 2, 9, 14, true, true),
+            (96, 128, 1, 6, 5, false, false),
+        ] {
             let weight = (Tensor::randn([cout, cin, 3, 3], opts) / 10.0).set_requires_grad(true);
             let b = bias.then(|| Tensor::randn([cout], opts).set_requires_grad(true));
             let x = Tensor::randn([n, cin, h, w], opts);
@@ -494,14 +512,18 @@ mod tests {
             let grads = |y: Tensor| {
                 let mut params = vec![&x, &weight];
                 params.extend(b.as_ref());
-                let gs = Tensor::run_backward(&[(y * &dy).sum(Kind::Float)], &params, false, false);
-                gs
+                Tensor::run_backward(&[(y * &dy).sum(Kind::Float)], &params, false, false)
             };
             let direct = x.conv2d(&weight, b.as_ref(), [1, 1], [1, 1], [1, 1], 1);
             let ours = conv3x3_train(&x, &weight, b.as_ref(), &g);
             assert_eq!(ours.is_some(), native::BUILT, "taken wherever the kernels were built");
             let Some(ours) = ours else { continue };
-            assert_eq!(f64::try_from((&ours - &direct).abs().max()).unwrap(), 0.0, "the forward is conv2d's");
+            let wide = Winograd::fits(&weight.size(), [1, 1], [1, 1], [1, 1]);
+            let forward_err = rel_error(&ours, &direct);
+            assert!(
+                if wide { forward_err < 2e-5 } else { forward_err == 0.0 },
+                "forward differs by {forward_err}"
+            );
             for (i, (a, d)) in grads(ours).iter().zip(grads(direct).iter()).enumerate() {
                 let err = rel_error(a, d);
                 assert!(err < 1e-5, "{cout}x{cin} on {n}x{h}x{w}: gradient {i} differs by {err}");

@@ -26,6 +26,8 @@ struct Report {
     deform_sampler_cpu: &'static str,
     /// How CPU fp32 inference's Winograd convolutions transform (fused kernels, or tensor ops).
     winograd_cpu: &'static str,
+    /// How the training graph's 3x3s take their weight gradients on the CPU in fp32.
+    conv_grads_cpu: &'static str,
 }
 
 /// The folder of the libtorch this process actually loaded, read from its memory map (the rpath
@@ -62,6 +64,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .then(|| grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cuda(0))),
         deform_sampler_cpu: grasp_net::deform::cpu_sampler(),
         winograd_cpu: grasp_net::winograd::cpu_transforms(),
+        conv_grads_cpu: grasp_net::winograd::training_weight_grads(),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -81,9 +84,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         println!("deform conv:    {} on the CPU, tensor ops on CUDA", report.deform_sampler_cpu);
         println!(
-            "winograd:       wide 3x3 and 9x9 convs of CPU fp32 inference, transforms: {}",
+            "winograd:       wide 3x3 and 9x9 convs of CPU fp32 inference (9x9s as FFT), transforms: {}",
             report.winograd_cpu
         );
+        println!("conv grads:     3x3 weight gradients of CPU fp32 training: {}", report.conv_grads_cpu);
         println!("tensor check:   {}", if report.tensor_check { "ok" } else { "FAILED" });
     }
     let mut problems = Vec::new();
