@@ -297,7 +297,7 @@ void* grasp_conv3x3_matrices(int64_t m, const float* bt, const float* at, const 
 }
 
 // conv2d(x, w, bias, stride 1, padding 1) tracked by autograd, as Conv3x3 (`wide`: Winograd forward
-// and input gradient too; `mat` from grasp_conv3x3_matrices). `x` [n, c, h, w] and `w` [k, c, 3,
+// and input gradient too; `mat` from grasp_conv3x3_matrices); with grad mode off, conv2d's. `x` [n, c, h, w] and `w` [k, c, 3,
 // 3] f32 on the CPU; `bias` [k] or empty.
 char* grasp_conv3x3(const at::Tensor* x, const at::Tensor* w, const at::Tensor* bias, bool wide, const void* mat,
                     at::Tensor** out) {
@@ -309,7 +309,11 @@ char* grasp_conv3x3(const at::Tensor* x, const at::Tensor* w, const at::Tensor* 
     TORCH_CHECK(bias->numel() == 0 || bias->numel() == w->size(0), "conv3x3: bias of ", bias->numel(),
                 " for ", w->size(0), " output channels");
     TORCH_CHECK(mat != nullptr, "conv3x3: no transform matrices");
-    at::Tensor y = Conv3x3::apply(*x, *w, *bias, wide, static_cast<const Matrices*>(mat));
+    // No graph is recorded (evaluation under no_grad): the plain convolution, as conv2d would.
+    const bool graph = at::GradMode::is_enabled();
+    const c10::optional<at::Tensor> b = bias->numel() > 0 ? c10::optional<at::Tensor>(*bias) : c10::nullopt;
+    at::Tensor y = graph ? Conv3x3::apply(*x, *w, *bias, wide, static_cast<const Matrices*>(mat))
+                         : at::convolution(*x, *w, b, {1, 1}, {1, 1}, {1, 1}, false, {0, 0}, 1);
     *out = new at::Tensor(std::move(y));
   })
 }

@@ -17,10 +17,10 @@
 //! Numerics: F(4,3) in fp32 differs from the direct convolution by about 1e-5 relative (checked in
 //! the tests below), far inside what bf16 inference already accepts.
 //!
-//! Training takes F(4,3) too, for one part: [`conv3x3_train`], the training graph's stride-1
-//! "same" 3x3s with oneDNN's forward and input gradient and the weight gradient in the Winograd
-//! domain (`csrc/winograd.cpp`), where oneDNN's channels-last weight gradient ran at a third of its
-//! forward's speed (docs/speed.md, stop 24).
+//! Training takes F(4,3) too: [`conv3x3_train`], the training graph's stride-1 "same" 3x3s with
+//! their weight gradient in the Winograd domain (`csrc/winograd.cpp`), where oneDNN's
+//! channels-last weight gradient ran at a third of its forward's speed (docs/speed.md, stop 24);
+//! the wide ones take their forward and input gradient as Winograd too.
 use std::sync::OnceLock;
 use tch::{Device, Kind, Tensor};
 
@@ -48,7 +48,8 @@ fn winograd_grads_enabled() -> bool {
 /// V^T (A dY A^T)`: 36 products per 16 outputs against 144 direct). Where [`Winograd::fits`] takes
 /// the shape (wide) the forward and the input gradient run as Winograd convolutions too, the
 /// forward's V kept for the weight gradient; elsewhere they are oneDNN's, so the forward is
-/// `conv2d`'s. `None` where it does not apply (another
+/// `conv2d`'s. Under `no_grad` it is `conv2d`. `None` where it does not apply (no gradient wanted,
+/// another
 /// shape, not f32 on the CPU, under the JIT tracer, built without the kernels, or
 /// [`CONV_GRAD_ENV`] = `direct`): the caller takes `conv2d`.
 pub(crate) fn conv3x3_train(
@@ -57,7 +58,10 @@ pub(crate) fn conv3x3_train(
     bias: Option<&Tensor>,
     g: &ConvGeometry,
 ) -> Option<Tensor> {
+    // Only where a gradient is wanted: inference copies (detached weights) and evaluation under
+    // `no_grad` (checked by the kernel) keep `conv2d`, so they compute what they did.
     let applies = native::BUILT
+        && weight.requires_grad()
         && g.stride == [1, 1]
         && g.padding == [1, 1]
         && g.dilation == [1, 1]
@@ -530,10 +534,19 @@ mod tests {
             }
         }
         let x = Tensor::randn([1, 4, 8, 8], opts);
-        let w = Tensor::randn([4, 4, 3, 3], opts);
+        let w = Tensor::randn([128, 4, 3, 3], opts);
+        assert!(conv3x3_train(&x, &w, None, &g).is_none(), "no gradient wanted: an inference weight");
+        let w = w.set_requires_grad(true);
+        if let Some(y) = tch::no_grad(|| conv3x3_train(&x, &w, None, &g)) {
+            let direct = x.conv2d(&w, None::<Tensor>, [1, 1], [1, 1], [1, 1], 1);
+            assert_eq!(f64::try_from((y - direct).abs().max()).unwrap(), 0.0, "under no_grad, conv2d");
+        }
         assert!(conv3x3_train(&x, &w, None, &ConvGeometry::square(2, 1, 1)).is_none(), "stride 2");
         assert!(conv3x3_train(&x.to_kind(Kind::Double), &w, None, &g).is_none(), "f64");
-        assert!(conv3x3_train(&x, &Tensor::randn([4, 4, 1, 1], opts), None, &g).is_none(), "1x1");
+        assert!(
+            conv3x3_train(&x, &Tensor::randn([4, 4, 1, 1], opts).set_requires_grad(true), None, &g).is_none(),
+            "1x1"
+        );
     }
 
     #[test]
