@@ -139,17 +139,10 @@ impl FftConv {
 mod tests {
     use super::*;
 
-    fn rel_error(a: &Tensor, b: &Tensor) -> f64 {
-        f64::try_from((a - b).abs().max()).unwrap() / f64::try_from(b.abs().max()).unwrap()
-    }
+    use crate::winograd::tests::{rel_error, ConvCase};
 
     fn check(cout: i64, cin: i64, kernel: i64, batch: i64, h: i64, w: i64, bias: bool) {
-        let opts = (Kind::Float, Device::Cpu);
-        let weight = Tensor::randn([cout, cin, kernel, kernel], opts) / (kernel * kernel * cin) as f64;
-        let b = bias.then(|| Tensor::randn([cout], opts));
-        let x = Tensor::randn([batch, cin, h, w], opts);
-        let pad = (kernel - 1) / 2;
-        let direct = x.conv2d(&weight, b.as_ref(), [1, 1], [pad, pad], [1, 1], 1);
+        let ConvCase { weight, bias: b, x, direct } = ConvCase::random(cout, cin, kernel, batch, h, w, bias);
         let y = FftConv::new(&weight, b.as_ref()).forward(&x);
         assert_eq!(y.size(), direct.size());
         let err = rel_error(&y, &direct);
@@ -159,8 +152,8 @@ mod tests {
     #[test]
     fn matches_a_direct_9x9_convolution() {
         tch::manual_seed(2);
-        // One tile exactly, several with a remainder, a single pixel; batches, no bias, a
-        // channels-last input and more output than input channels.
+        // One tile exactly, several with a remainder, a single pixel; batches, no bias, more
+        // output than input channels, a 7x7.
         check(16, 16, 9, 1, 56, 56, true);
         check(17, 20, 9, 2, 130, 61, false);
         check(24, 16, 9, 3, 1, 1, true);

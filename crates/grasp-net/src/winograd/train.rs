@@ -1,0 +1,152 @@
+//! The training graph's stride-1 "same" 3x3s with their weight gradients in the F(4,3) Winograd
+//! domain, through the autograd function of `csrc/winograd.cpp` (docs/speed.md, stop 24).
+use std::sync::OnceLock;
+use tch::{Device, Kind, Tensor};
+
+use super::{native, Winograd, F4};
+use crate::deform::ConvGeometry;
+
+/// Set to `direct` to take oneDNN's weight gradients in the training graph's 3x3s instead of the
+/// Winograd-domain ones ([`conv3x3_train`]): for timing the two in one binary, and as a way
+/// around the kernel should it ever misbehave. Read once per process.
+pub const CONV_GRAD_ENV: &str = "GRASP_CONV_GRAD";
+
+fn winograd_grads_enabled() -> bool {
+    static ENABLED: OnceLock<bool> = OnceLock::new();
+    *ENABLED.get_or_init(|| match std::env::var(CONV_GRAD_ENV).as_deref() {
+        Err(_) | Ok("") | Ok("winograd") => true,
+        Ok("direct") => false,
+        Ok(other) => {
+            eprintln!("warning: {CONV_GRAD_ENV}={other:?} is neither winograd nor direct; using winograd");
+            true
+        }
+    })
+}
+
+/// A training-graph convolution `x * weight + bias` with stride 1, padding 1 and a 3x3 kernel,
+/// its weight gradient computed in the F(4,3) Winograd domain (`dW = kron(G, G)^T sum_tiles
+/// V^T (A dY A^T)`: 36 products per 16 outputs against 144 direct). Where [`Winograd::fits`] takes
+/// the shape (wide) the forward and the input gradient run as Winograd convolutions too, the
+/// forward's V kept for the weight gradient; elsewhere they are oneDNN's, so the forward is
+/// `conv2d`'s. Under `no_grad` it is `conv2d`. `None` where it does not apply (no gradient wanted,
+/// another
+/// shape, not f32 on the CPU, under the JIT tracer, built without the kernels, or
+/// [`CONV_GRAD_ENV`] = `direct`): the caller takes `conv2d`.
+pub(crate) fn conv3x3_train(
+    x: &Tensor,
+    weight: &Tensor,
+    bias: Option<&Tensor>,
+    g: &ConvGeometry,
+) -> Option<Tensor> {
+    // Only where a gradient is wanted: inference copies (detached weights) and evaluation under
+    // `no_grad` (checked by the kernel) keep `conv2d`, so they compute what they did.
+    let applies = native::BUILT
+        && weight.requires_grad()
+        && g.stride == [1, 1]
+        && g.padding == [1, 1]
+        && g.dilation == [1, 1]
+        && weight.dim() == 4
+        && weight.size()[2..] == [3, 3]
+        && x.dim() == 4
+        && [x.kind(), weight.kind()] == [Kind::Float; 2]
+        && x.device() == Device::Cpu
+        && weight.device() == Device::Cpu
+        && !crate::deform::tracing()
+        && winograd_grads_enabled();
+    if !applies {
+        return None;
+    }
+    static MATRICES: OnceLock<usize> = OnceLock::new();
+    let mats = *MATRICES.get_or_init(|| {
+        let (at, g) = F4.at_g();
+        let floats = |t: &Tensor| Vec::<f32>::try_from(t.to_kind(Kind::Float).contiguous().flatten(0, -1));
+        let (Ok(bt), Ok(at)) = (floats(&Tensor::from_slice(F4.bt)), floats(&at)) else { return 0 };
+        native::conv3x3_matrices(F4.m, &bt, &at, &g.kron(&g).to_kind(Kind::Float).contiguous())
+    });
+    let empty;
+    let bias = match bias {
+        Some(b) => b,
+        None => {
+            empty = Tensor::empty([0], (Kind::Float, Device::Cpu));
+            &empty
+        }
+    };
+    let wide = Winograd::fits(&weight.size(), g.stride, g.padding, g.dilation);
+    (mats != 0).then(|| native::conv3x3(x, weight, bias, wide, mats).ok()).flatten()
+}
+
+/// How the training graph's 3x3s take their weight gradients on the CPU in fp32, in words
+/// (`grasp doctor`).
+pub fn training_weight_grads() -> &'static str {
+    match (native::BUILT, winograd_grads_enabled()) {
+        (true, true) => "Winograd F(4,3) domain (csrc/winograd.cpp)",
+        (true, false) => "oneDNN's (GRASP_CONV_GRAD=direct)",
+        (false, _) => "oneDNN's (built without the native kernels)",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::deform::fixtures::rel_error;
+
+    /// The training 3x3: forward as conv2d's, input gradient as conv2d's, weight and bias
+    /// gradients within F(4,3)'s rounding of conv2d's; every tile remainder, batches, no bias, a
+    /// channels-last input.
+    #[test]
+    fn training_3x3_has_conv2d_gradients() {
+        tch::manual_seed(5);
+        let opts = (Kind::Float, Device::Cpu);
+        let g = ConvGeometry::square(1, 1, 1);
+        // Narrow (oneDNN forward and input gradient) and wide (all Winograd) shapes.
+        for (cout, cin, n, h, w, bias, cl) in [
+            (16, 8, 2, 13, 10, true, false),
+            (8, 24, 3, 8, 8, false, true),
+            (5, 3, 1, 1, 7, true, false),
+            (128, 96, 2, 9, 14, true, true),
+            (96, 128, 1, 6, 5, false, false),
+        ] {
+            let weight = (Tensor::randn([cout, cin, 3, 3], opts) / 10.0).set_requires_grad(true);
+            let b = bias.then(|| Tensor::randn([cout], opts).set_requires_grad(true));
+            let x = Tensor::randn([n, cin, h, w], opts);
+            let x = if cl { crate::layers::to_channels_last(&x) } else { x }.set_requires_grad(true);
+            let dy = Tensor::randn([n, cout, h, w], opts);
+            let grads = |y: Tensor| {
+                let mut params = vec![&x, &weight];
+                params.extend(b.as_ref());
+                Tensor::run_backward(&[(y * &dy).sum(Kind::Float)], &params, false, false)
+            };
+            let direct = x.conv2d(&weight, b.as_ref(), [1, 1], [1, 1], [1, 1], 1);
+            let ours = conv3x3_train(&x, &weight, b.as_ref(), &g);
+            assert_eq!(ours.is_some(), native::BUILT, "taken wherever the kernels were built");
+            let Some(ours) = ours else { continue };
+            let wide = Winograd::fits(&weight.size(), [1, 1], [1, 1], [1, 1]);
+            let forward_err = rel_error(&ours, &direct);
+            assert!(
+                if wide { forward_err < 5e-5 } else { forward_err == 0.0 },
+                "forward differs by {forward_err}"
+            );
+            for (i, (a, d)) in grads(ours).iter().zip(grads(direct).iter()).enumerate() {
+                // F(4,3)'s rounding in a wide conv's input gradient (a Winograd convolution, as
+                // its forward); a narrow one's input gradient is oneDNN's.
+                let err = rel_error(a, d);
+                let bound = if wide { 5e-5 } else { 1e-5 };
+                assert!(err < bound, "{cout}x{cin} on {n}x{h}x{w}: gradient {i} differs by {err}");
+            }
+        }
+        let x = Tensor::randn([1, 4, 8, 8], opts);
+        let w = Tensor::randn([128, 4, 3, 3], opts);
+        assert!(conv3x3_train(&x, &w, None, &g).is_none(), "no gradient wanted: an inference weight");
+        let w = w.set_requires_grad(true);
+        if let Some(y) = tch::no_grad(|| conv3x3_train(&x, &w, None, &g)) {
+            let direct = x.conv2d(&w, None::<Tensor>, [1, 1], [1, 1], [1, 1], 1);
+            assert_eq!(f64::try_from((y - direct).abs().max()).unwrap(), 0.0, "under no_grad, conv2d");
+        }
+        assert!(conv3x3_train(&x, &w, None, &ConvGeometry::square(2, 1, 1)).is_none(), "stride 2");
+        assert!(conv3x3_train(&x.to_kind(Kind::Double), &w, None, &g).is_none(), "f64");
+        assert!(
+            conv3x3_train(&x, &Tensor::randn([4, 4, 1, 1], opts).set_requires_grad(true), None, &g).is_none(),
+            "1x1"
+        );
+    }
+}
