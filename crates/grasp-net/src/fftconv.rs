@@ -13,9 +13,10 @@
 //!
 //! The side is chosen per input size from sizes with small prime factors, by the number of (tile,
 //! frequency) pairs, which tracked the measured time within about 10 % for sides 64 to 96 on 224
-//! and 225 px (GR-ConvNet's `conv6` runs at 225 px: 90, as 56-pixel tiles would take 5 x 5). The
-//! kernel's spectrum for a side is computed on first use and kept. (Computing the one row and
-//! column past 4 x 4 tiles of 56 directly instead was slower, 44 ms against 36.)
+//! and 225 px (GR-ConvNet's `conv6` runs at 225 px: 84, 3 x 3 tiles of 76, where 56-pixel tiles
+//! would take 5 x 5). The kernel's spectrum for a side is computed on first use and kept.
+//! (Computing the one row and column past 4 x 4 tiles of 56 directly instead was slower, 44 ms
+//! against 36.)
 //!
 //! Winograd (`crate::winograd`) stays the form of the 3x3s, where an FFT's transforms outweigh
 //! its savings.
@@ -34,8 +35,6 @@ const MAX_KERNEL: i64 = 15;
 
 /// A stride-1, zero-padded "same" cross-correlation with a large odd square kernel, by FFT.
 pub struct FftConv {
-    kernel: i64,
-    cout: i64,
     /// `[Cout, Cin, k, k]`, f64 on the CPU (the spectra's source).
     weight: Tensor,
     /// Per side of [`SIDES`], once used: the weight's [`spectrum`].
@@ -74,8 +73,8 @@ impl FftConv {
     /// Whether a convolution of this shape has an FFT form here that pays: an odd square kernel
     /// of 7 to 15, stride 1, dilation 1, "same" padding, at least 16 channels in and out.
     /// Measured on the 2-core AVX2 EPYC (`examples/winograd_vs_conv.rs`, time over oneDNN's direct
-    /// conv, channels-last, batch 1; docs/speed.md, stop 24): 9x9 32 -> 32 at 224 px 0.55 (Winograd
-    /// 0.80); GR-ConvNet's conv1, 4 -> 32, 1.8 (left direct).
+    /// conv, channels-last, batch 1; docs/speed.md, stop 24): 9x9 32 -> 32 at 225 px 0.49 (Winograd
+    /// 0.66); GR-ConvNet's conv1, 4 -> 32, 1.42 (left direct).
     pub fn fits(weight_kcij: &[i64], stride: [i64; 2], padding: [i64; 2], dilation: [i64; 2]) -> bool {
         let &[k, c, kh, kw] = weight_kcij else { return false };
         let large = (7..=MAX_KERNEL).contains(&kh) && kh % 2 == 1;
@@ -91,21 +90,20 @@ impl FftConv {
     /// For a `[Cout, Cin, k, k]` cross-correlation weight (any kind; transformed in f64, its
     /// spectra stored in fp32 on the CPU) and an optional bias.
     pub fn new(weight: &Tensor, bias: Option<&Tensor>) -> Self {
-        let size = weight.size();
-        let (cout, kernel) = (size[0], size[2]);
+        let cout = weight.size()[0];
         let weight = weight.detach().to_device(Device::Cpu).to_kind(Kind::Double).contiguous();
         let bias = match bias {
             Some(b) => b.detach().to_device(Device::Cpu).to_kind(Kind::Float).contiguous(),
             None => Tensor::zeros([cout], (Kind::Float, Device::Cpu)),
         };
-        Self { kernel, cout, weight, spectra: Default::default(), bias }
+        Self { weight, spectra: Default::default(), bias }
     }
 
     /// `x` `[N, Cin, H, W]` fp32 on the CPU, any memory layout; the output `[N, Cout, H, W]` is
     /// channels-last.
     pub fn forward(&self, x: &Tensor) -> Tensor {
         let [n, c, h, w] = x.size()[..] else { panic!("FftConv::forward takes a 4-D input") };
-        let (k, o) = (self.kernel, self.cout);
+        let (o, k) = (self.bias.size()[0], self.weight.size()[2]);
         let which = side_for(k, h, w);
         let side = SIDES[which];
         let rhs = self.spectra[which].get_or_init(|| spectrum(&self.weight, side));

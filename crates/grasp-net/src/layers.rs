@@ -120,10 +120,8 @@ impl Conv2d {
             return f.forward(x);
         }
         let g = &self.geometry;
-        if self.fast.is_none() {
-            if let Some(y) = crate::winograd::conv3x3_train(x, &self.weight, self.bias.as_ref(), g) {
-                return y;
-            }
+        if let Some(y) = crate::winograd::conv3x3_train(x, &self.weight, self.bias.as_ref(), g) {
+            return y;
         }
         x.conv2d(&self.weight, self.bias.as_ref(), g.stride, g.padding, g.dilation, 1)
     }

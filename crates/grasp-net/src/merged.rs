@@ -90,14 +90,7 @@ mod tests {
             };
             angle.forward(&x, &mut want);
             let got = tch::no_grad(|| MergedMaps::new(&quality, &angle, &width, &cv()).forward(&x));
-            let pairs = [
-                (Some(&got.quality), Some(&want.quality)),
-                (got.angle.as_ref(), want.angle.as_ref()),
-                (got.cos2.as_ref(), want.cos2.as_ref()),
-                (got.sin2.as_ref(), want.sin2.as_ref()),
-                (Some(&got.width), Some(&want.width)),
-            ];
-            for (g, w) in pairs {
+            for (g, w) in got.maps().into_iter().zip(want.maps()) {
                 assert_eq!(g.is_some(), w.is_some(), "{head:?}: the same maps");
                 if let (Some(g), Some(w)) = (g, w) {
                     assert_eq!(g.size(), w.size());

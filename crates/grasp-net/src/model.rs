@@ -30,6 +30,11 @@ impl ScaleOutput {
         }
     }
 
+    /// The maps in a fixed order: quality, angle, cos2, sin2, width (absent ones `None`).
+    pub fn maps(&self) -> [Option<&Tensor>; 5] {
+        [Some(&self.quality), self.angle.as_ref(), self.cos2.as_ref(), self.sin2.as_ref(), Some(&self.width)]
+    }
+
     /// Spatial size `[H, W]`.
     pub fn size(&self) -> [i64; 2] {
         let s = self.quality.size();

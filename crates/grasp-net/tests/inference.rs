@@ -35,14 +35,7 @@ fn max_rel(a: &NetOutput, b: &NetOutput) -> f64 {
     assert_eq!(a.scales.len(), b.scales.len());
     let mut worst: f64 = 0.0;
     for (x, y) in a.scales.iter().zip(&b.scales) {
-        let pairs = [
-            (Some(&x.quality), Some(&y.quality)),
-            (x.angle.as_ref(), y.angle.as_ref()),
-            (x.cos2.as_ref(), y.cos2.as_ref()),
-            (x.sin2.as_ref(), y.sin2.as_ref()),
-            (Some(&x.width), Some(&y.width)),
-        ];
-        for (p, q) in pairs {
+        for (p, q) in x.maps().into_iter().zip(y.maps()) {
             match (p, q) {
                 (Some(p), Some(q)) => worst = worst.max(rel_error(p, q)),
                 (None, None) => {}

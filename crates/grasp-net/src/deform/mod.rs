@@ -7,6 +7,7 @@ mod op;
 mod sample;
 
 pub use layer::{DeformConfig, DeformConv2d};
+pub(crate) use native::env_switch;
 #[cfg(grasp_native_deform)]
 pub(crate) use native::kernel_result;
 pub(crate) use native::tracing;

@@ -37,14 +37,22 @@ pub const SAMPLER_ENV: &str = "GRASP_DEFORM_SAMPLER";
 /// than `auto` or `tensor-ops` is reported once on stderr and treated as `auto`.
 fn enabled() -> bool {
     static ENABLED: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *ENABLED.get_or_init(|| match std::env::var(SAMPLER_ENV).as_deref() {
-        Err(_) | Ok("auto") | Ok("") => true,
-        Ok("tensor-ops") => false,
+    *ENABLED.get_or_init(|| env_switch(SAMPLER_ENV, "auto", "tensor-ops"))
+}
+
+/// Whether the environment variable `var`, which turns a native kernel off, leaves it on: unset,
+/// empty or `on` is on, `off` is off, anything else is reported on stderr and taken as `on`
+/// ([`SAMPLER_ENV`], `crate::winograd::CONV_GRAD_ENV`; each caller reads it once per process).
+pub(crate) fn env_switch(var: &str, on: &str, off: &str) -> bool {
+    match std::env::var(var).as_deref() {
+        Err(_) | Ok("") => true,
+        Ok(v) if v == on => true,
+        Ok(v) if v == off => false,
         Ok(other) => {
-            eprintln!("warning: {SAMPLER_ENV}={other:?} is neither auto nor tensor-ops; using auto");
+            eprintln!("warning: {var}={other:?} is neither {on} nor {off}; using {on}");
             true
         }
-    })
+    }
 }
 
 std::thread_local! {

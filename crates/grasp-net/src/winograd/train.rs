@@ -13,14 +13,7 @@ pub const CONV_GRAD_ENV: &str = "GRASP_CONV_GRAD";
 
 fn winograd_grads_enabled() -> bool {
     static ENABLED: OnceLock<bool> = OnceLock::new();
-    *ENABLED.get_or_init(|| match std::env::var(CONV_GRAD_ENV).as_deref() {
-        Err(_) | Ok("") | Ok("winograd") => true,
-        Ok("direct") => false,
-        Ok(other) => {
-            eprintln!("warning: {CONV_GRAD_ENV}={other:?} is neither winograd nor direct; using winograd");
-            true
-        }
-    })
+    *ENABLED.get_or_init(|| crate::deform::env_switch(CONV_GRAD_ENV, "winograd", "direct"))
 }
 
 /// A training-graph convolution `x * weight + bias` with stride 1, padding 1 and a 3x3 kernel,
@@ -29,9 +22,8 @@ fn winograd_grads_enabled() -> bool {
 /// the shape (wide) the forward and the input gradient run as Winograd convolutions too, the
 /// forward's V kept for the weight gradient; elsewhere they are oneDNN's, so the forward is
 /// `conv2d`'s. Under `no_grad` it is `conv2d`. `None` where it does not apply (no gradient wanted,
-/// another
-/// shape, not f32 on the CPU, under the JIT tracer, built without the kernels, or
-/// [`CONV_GRAD_ENV`] = `direct`): the caller takes `conv2d`.
+/// as for an inference copy's detached weights; another shape; not f32 on the CPU; under the JIT
+/// tracer; built without the kernels; or [`CONV_GRAD_ENV`] = `direct`): the caller takes `conv2d`.
 pub(crate) fn conv3x3_train(
     x: &Tensor,
     weight: &Tensor,
