@@ -15,6 +15,7 @@ fn main() {
     println!("cargo::rustc-check-cfg=cfg(grasp_native_deform)");
     println!("cargo:rerun-if-changed=csrc/deform_columns.cpp");
     println!("cargo:rerun-if-changed=csrc/winograd.cpp");
+    println!("cargo:rerun-if-changed=csrc/profile.cpp");
     println!("cargo:rerun-if-changed=csrc/native.h");
     println!("cargo:rerun-if-changed=build/native.rs");
     println!("cargo:rerun-if-changed=build.rs");
@@ -50,6 +51,10 @@ fn main() {
     for dir in [include.clone(), include.join("torch/csrc/api/include")] {
         build.flag(format!("-isystem{}", dir.display()));
     }
-    build.file("csrc/deform_columns.cpp").file("csrc/winograd.cpp").compile("grasp_deform_columns");
+    build
+        .file("csrc/deform_columns.cpp")
+        .file("csrc/winograd.cpp")
+        .file("csrc/profile.cpp")
+        .compile("grasp_deform_columns");
     println!("cargo:rustc-cfg=grasp_native_deform");
 }

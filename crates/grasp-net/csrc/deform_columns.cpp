@@ -11,6 +11,7 @@
 // the two against each other, and the torchvision fixture holds both.
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
+#include <ATen/record_function.h>
 #include <torch/csrc/autograd/custom_function.h>
 #include <torch/csrc/jit/frontend/tracer.h>
 
@@ -299,6 +300,8 @@ struct DeformColumns : public torch::autograd::Function<DeformColumns> {
   // The columns have the input's kind, or bf16 with `bf16_cols` (f32 input only).
   static at::Tensor forward(AutogradContext* ctx, const at::Tensor& input, const at::Tensor& offset,
                             const at::Tensor& mask, std::vector<int64_t> geom, bool bf16_cols) {
+    // Named in `grasp bench-train --profile` (src/profile.rs).
+    RECORD_FUNCTION("grasp::deform_columns", std::vector<c10::IValue>({input, offset}));
     const Dims d = dims_of(input, offset, geom);
     const at::Tensor in = nhwc(input), off = nhwc(offset), m = mask.numel() > 0 ? nhwc(mask) : at::Tensor();
     const auto kind = bf16_cols ? at::kBFloat16 : input.scalar_type();

@@ -14,7 +14,16 @@
 // training graph's 3x3s take their weight gradient in the Winograd domain instead.
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
+#include <ATen/record_function.h>
 #include <torch/csrc/autograd/custom_function.h>
+
+// SSE's streaming stores where there are any (every x86-64); plain stores elsewhere.
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#define GRASP_STREAM_STORES 1
+#else
+#define GRASP_STREAM_STORES 0
+#endif
 
 #include <algorithm>
 #include <exception>
@@ -32,14 +41,80 @@ struct Tiles {
   int64_t count() const { return n * rows * cols; }
 };
 
+// The nonzero entries of each row of a small row-major matrix (rows x cols <= 8 x 8): the
+// transforms' matrices are a third zeros, and skipping them is most of the arithmetic saved.
+struct Sparse {
+  int64_t count[8];
+  int64_t col[8][8];
+  float value[8][8];
+  Sparse(const float* m, int64_t rows, int64_t cols) {
+    TORCH_CHECK(rows <= 8 && cols <= 8, "winograd: transform matrices up to 8 x 8, got ", rows, " x ", cols);
+    for (int64_t r = 0; r < rows; ++r) {
+      count[r] = 0;
+      for (int64_t j = 0; j < cols; ++j) {
+        if (m[r * cols + j] == 0.0f) continue;
+        col[r][count[r]] = j;
+        value[r][count[r]++] = m[r * cols + j];
+      }
+    }
+  }
+};
+
+// out[0..CB) = sum over row r's nonzeros j of value * in[j][0..CB), each `in[j]` CB floats. CB a
+// compile-time width, so the sum stays in vector registers: one store per output row instead of
+// a load and a store per multiply-add. STREAM: stored past the caches (`out` 16-byte aligned, CB
+// a multiple of 4), for V, written once and read back by the GEMM long after, where caching it
+// would only evict the input.
+template <int CB, bool STREAM>
+GRASP_INLINE inline void combine(const Sparse& s, int64_t r, const float* const* in, float* out) {
+  float acc[CB] = {};
+  for (int64_t l = 0; l < s.count[r]; ++l) {
+    const float f = s.value[r][l];
+    const float* src = in[s.col[r][l]];
+    for (int kk = 0; kk < CB; ++kk) acc[kk] += f * src[kk];
+  }
+#if GRASP_STREAM_STORES
+  if constexpr (STREAM && CB % 4 == 0) {
+    for (int kk = 0; kk < CB; kk += 4) _mm_stream_ps(out + kk, _mm_loadu_ps(acc + kk));
+    return;
+  }
+#endif
+  for (int kk = 0; kk < CB; ++kk) out[kk] = acc[kk];
+}
+
+// One tile's transform, channels [k0, k0 + CB): rows first (buf[xi, j] = sum_i B^T[xi, i]
+// d[i, j]), then columns, straight into the GEMM's row of tap (xi, nu).
+template <int CB>
+GRASP_INLINE inline void tile_block(const Tiles& t, int64_t win, const Sparse& b, const float* const* src,
+                                    int64_t k0, float* buf, float* out, int64_t tap_stride) {
+  const int64_t a = t.a;
+  const float* in[8];
+  for (int64_t j = 0; j < win; ++j) {
+    for (int64_t i = 0; i < win; ++i) in[i] = src[i * win + j] + k0;
+    for (int64_t xi = 0; xi < a; ++xi) combine<CB, false>(b, xi, in, buf + (xi * win + j) * CB);
+  }
+  for (int64_t xi = 0; xi < a; ++xi) {
+    for (int64_t j = 0; j < win; ++j) in[j] = buf + (xi * win + j) * CB;
+    for (int64_t nu = 0; nu < a; ++nu) {
+      float* o = out + (xi * a + nu) * tap_stride + k0;
+      if (t.c % 4 == 0) {
+        combine<CB, true>(b, nu, in, o);
+      } else {
+        combine<CB, false>(b, nu, in, o);
+      }
+    }
+  }
+}
+
 // V[tap, p, :] = (B^T d B)[tap] for tiles [begin, end), d the tile's `win x win` window (stride
 // m, from `pad` pixels above and left): `bt` is B^T (a x win, row-major), `x` the channels-last
-// input, `zeros` a row of c zeros, `buf` a*win*c floats of scratch. The input transform has
+// input, `zeros` a row of c zeros, `buf` a*win*16 floats of scratch. The input transform has
 // win = a; the weight gradient's transform of the output gradient (A dY A^T) has win = m, pad 0
-// and A (a x m) for B^T.
+// and A (a x m) for B^T. Channels go 16, then 8, then 1 at a time.
 GRASP_CLONES void input_tiles(const Tiles& t, int64_t win, const float* x, const float* bt, const float* zeros,
                               float* v, float* buf, int64_t begin, int64_t end) {
-  const int64_t a = t.a, c = t.c, tiles = t.count();
+  const int64_t c = t.c;
+  const Sparse b(bt, t.a, win);
   std::vector<const float*> src(win * win);
   for (int64_t p = begin; p < end; ++p) {
     const int64_t img = p / t.per_image(), r = (p / t.cols) % t.rows, q = p % t.cols;
@@ -51,56 +126,43 @@ GRASP_CLONES void input_tiles(const Tiles& t, int64_t win, const float* x, const
         src[i * win + j] = inside ? x + ((img * t.h + y) * t.w + xx) * c : zeros;
       }
     }
-    // Rows first: buf[xi, j, :] = sum_i B^T[xi, i] d[i, j, :].
-    std::fill(buf, buf + a * win * c, 0.0f);
-    for (int64_t i = 0; i < win; ++i) {
-      for (int64_t xi = 0; xi < a; ++xi) {
-        const float b = bt[xi * win + i];
-        if (b == 0.0f) continue;
-        for (int64_t j = 0; j < win; ++j) {
-          const float* s = src[i * win + j];
-          float* o = buf + (xi * win + j) * c;
-          for (int64_t k = 0; k < c; ++k) o[k] += b * s[k];
-        }
-      }
-    }
-    // Then columns, straight into the GEMM's row of tap (xi, nu).
-    for (int64_t xi = 0; xi < a; ++xi) {
-      for (int64_t nu = 0; nu < a; ++nu) {
-        float* o = v + ((xi * a + nu) * tiles + p) * c;
-        std::fill(o, o + c, 0.0f);
-        for (int64_t j = 0; j < win; ++j) {
-          const float b = bt[nu * win + j];
-          if (b == 0.0f) continue;
-          const float* s = buf + (xi * win + j) * c;
-          for (int64_t k = 0; k < c; ++k) o[k] += b * s[k];
-        }
-      }
-    }
+    // Tile-major: a tile's a*a rows are one contiguous block, so the writes are one stream.
+    float* out = v + p * t.a * t.a * c;
+    int64_t k = 0;
+    for (; k + 16 <= c; k += 16) tile_block<16>(t, win, b, src.data(), k, buf, out, c);
+    for (; k + 8 <= c; k += 8) tile_block<8>(t, win, b, src.data(), k, buf, out, c);
+    for (; k < c; ++k) tile_block<1>(t, win, b, src.data(), k, buf, out, c);
   }
+#if GRASP_STREAM_STORES
+  _mm_sfence();  // the streamed rows are visible before the GEMM reads them
+#endif
 }
 
 // The transform of `x` ([n, c, h, w], f32, channels-last contiguous) by input_tiles, as a new
 // [a*a, n*rows*cols, c] tensor.
 at::Tensor transform_tiles(const Tiles& t, int64_t win, const at::Tensor& x, const float* bt) {
-  at::Tensor v = at::empty({t.a * t.a, t.count(), t.c}, x.options().memory_format(at::MemoryFormat::Contiguous));
+  // Named in `grasp bench-train --profile` (src/profile.rs), as the other loops here.
+  RECORD_FUNCTION("grasp::winograd_tiles", std::vector<c10::IValue>({x}));
+  at::Tensor v = at::empty({t.count(), t.a * t.a, t.c}, x.options().memory_format(at::MemoryFormat::Contiguous));
   const std::vector<float> zeros(t.c, 0.0f);
   const float* xp = x.data_ptr<float>();
   float* vp = v.data_ptr<float>();
   at::parallel_for(0, t.count(), 16, [&](int64_t b, int64_t e) {
-    std::vector<float> buf(t.a * win * t.c);
+    std::vector<float> buf(t.a * win * 16);
     input_tiles(t, win, xp, bt, zeros.data(), vp, buf.data(), b, e);
   });
-  return v;
+  // [a*a, count, c] with rows a*a*c apart: the GEMMs (bmm, baddbmm) take the stride as is.
+  return v.transpose(0, 1);
 }
 
 // y = A^T M A + bias for tiles [begin, end) of the valid ones (`tiles_h x tiles_w` per image),
 // written into the channels-last output `y` ([n, h, w, k] in memory) where inside the image.
-// `prod` is [a*a, count, k], `at` A^T (m x a), `buf` m*a*k floats of scratch.
+// `prod` is [a*a, count, k] with taps `tap_stride` and tiles `tile_stride` floats apart (k
+// contiguous), `at` A^T (m x a), `buf` m*a*k floats of scratch.
 GRASP_CLONES void output_tiles(const Tiles& t, int64_t k, int64_t tiles_h, int64_t tiles_w, const float* prod,
-                               const float* at, const float* bias, float* y, float* buf, int64_t begin,
-                               int64_t end) {
-  const int64_t a = t.a, m = t.m, tiles = t.count();
+                               int64_t tap_stride, int64_t tile_stride, const float* at, const float* bias, float* y,
+                               float* buf, int64_t begin, int64_t end) {
+  const int64_t a = t.a, m = t.m;
   for (int64_t v = begin; v < end; ++v) {
     const int64_t img = v / (tiles_h * tiles_w), r = (v / tiles_w) % tiles_h, q = v % tiles_w;
     const int64_t p = img * t.per_image() + r * t.cols + q;
@@ -111,7 +173,7 @@ GRASP_CLONES void output_tiles(const Tiles& t, int64_t k, int64_t tiles_h, int64
         const float f = at[i * a + xi];
         if (f == 0.0f) continue;
         for (int64_t nu = 0; nu < a; ++nu) {
-          const float* s = prod + ((xi * a + nu) * tiles + p) * k;
+          const float* s = prod + (xi * a + nu) * tap_stride + p * tile_stride;
           float* o = buf + (i * a + nu) * k;
           for (int64_t kk = 0; kk < k; ++kk) o[kk] += f * s[kk];
         }
@@ -146,8 +208,8 @@ void check_f32_cpu(const at::Tensor& t, const char* what) {
               " must be f32 on the CPU, got ", t.scalar_type(), " on ", t.device());
 }
 
-// The channels-last [n, K, h, w] output of the products `prod` ([a*a, n*rows*cols, K], f32,
-// contiguous) plus `bias` ([K]). `geom`: m, pad, rows, cols, n, h, w; `at`: A^T, m * (m + 2)
+// The channels-last [n, K, h, w] output of the products `prod` ([a*a, n*rows*cols, K], f32, K
+// contiguous: tap-major as bmm makes it, or tile-major as winograd_conv does) plus `bias` ([K]). `geom`: m, pad, rows, cols, n, h, w; `at`: A^T, m * (m + 2)
 // floats.
 at::Tensor output_transform(const at::Tensor& prod, const at::Tensor& bias, const int64_t* geom, const float* at) {
   check_f32_cpu(prod, "the products");
@@ -155,8 +217,9 @@ at::Tensor output_transform(const at::Tensor& prod, const at::Tensor& bias, cons
   const int64_t m = geom[0], n = geom[4], h = geom[5], w = geom[6], k = bias.numel();
   const Tiles t{n, k, h, w, m, m + 2, geom[1], geom[2], geom[3]};
   TORCH_CHECK(prod.dim() == 3 && prod.size(0) == t.a * t.a && prod.size(1) == t.count() && prod.size(2) == k &&
-                  prod.is_contiguous(),
+                  prod.stride(2) == 1,
               "winograd output: products of shape ", prod.sizes(), " do not match the tiles");
+  RECORD_FUNCTION("grasp::winograd_output", std::vector<c10::IValue>({prod}));
   const int64_t th = (h + m - 1) / m, tw = (w + m - 1) / m;
   TORCH_CHECK(th <= t.rows && tw <= t.cols, "winograd output: more output tiles than tiles");
   at::Tensor y = at::empty({n, k, h, w}, prod.options().memory_format(at::MemoryFormat::ChannelsLast));
@@ -166,7 +229,7 @@ at::Tensor output_transform(const at::Tensor& prod, const at::Tensor& bias, cons
   float* yp = y.data_ptr<float>();
   at::parallel_for(0, n * th * tw, 16, [&](int64_t s, int64_t e) {
     std::vector<float> buf(m * t.a * k);
-    output_tiles(t, k, th, tw, pp, at, bp, yp, buf.data(), s, e);
+    output_tiles(t, k, th, tw, pp, prod.stride(0), prod.stride(1), at, bp, yp, buf.data(), s, e);
   });
   return y;
 }
@@ -188,7 +251,12 @@ std::pair<at::Tensor, at::Tensor> winograd_conv(const at::Tensor& xc, const at::
   at::Tensor v = transform_tiles(Tiles{n, c, h, wd, m, a, 1, rows, cols}, a, xc, mat.bt.data());
   const at::Tensor u = mat.gg.mm(w.permute({2, 3, 1, 0}).reshape({9, c * k})).view({a * a, c, k});
   const int64_t geom[7] = {m, 1, rows, cols, n, h, wd};
-  at::Tensor y = output_transform(at::bmm(v, u), bias, geom, mat.at.data());
+  // Products tile-major too (bmm writes into the strided view), so each output tile reads one
+  // contiguous block.
+  at::Tensor prod = at::empty({n * rows * cols, a * a, k}, xc.options().memory_format(at::MemoryFormat::Contiguous));
+  at::Tensor taps = prod.transpose(0, 1);
+  at::bmm_out(taps, v, u);
+  at::Tensor y = output_transform(taps, bias, geom, mat.at.data());
   return {y, v};
 }
 
@@ -210,6 +278,7 @@ at::Tensor grad_tiles(const at::Tensor& gc, const Matrices& mat) {
 // V = B^T d B of the input tiles and dM = A dY A^T of the output gradient's, then
 // dW = kron(G, G)^T dU. A few images at a time, so V and dM stay near the cache; dU is summed.
 at::Tensor weight_grad(const at::Tensor& x, const at::Tensor& gy, const Matrices& mat) {
+  RECORD_FUNCTION("grasp::winograd_weight_grad", std::vector<c10::IValue>({x, gy}));
   const at::Tensor xc = x.contiguous(at::MemoryFormat::ChannelsLast);
   const at::Tensor gc = gy.contiguous(at::MemoryFormat::ChannelsLast);
   const int64_t n = x.size(0), c = x.size(1), h = x.size(2), w = x.size(3), k = gy.size(1), m = mat.m, a = m + 2;
@@ -234,6 +303,7 @@ at::Tensor weight_grad(const at::Tensor& x, const at::Tensor& gy, const Matrices
 struct Conv3x3 : public torch::autograd::Function<Conv3x3> {
   static at::Tensor forward(torch::autograd::AutogradContext* ctx, const at::Tensor& x, const at::Tensor& w,
                             const at::Tensor& bias, bool wide, const Matrices* mat) {
+    RECORD_FUNCTION("grasp::conv3x3", std::vector<c10::IValue>({x, w}));
     ctx->save_for_backward({x, w});
     ctx->saved_data["has_bias"] = bias.numel() > 0;
     ctx->saved_data["mat"] = reinterpret_cast<int64_t>(mat);
@@ -329,8 +399,8 @@ char* grasp_winograd_input(const at::Tensor* x, const int64_t* geom, const float
   })
 }
 
-// The channels-last [n, K, h, w] output of the products `prod` ([a*a, n*rows*cols, K], f32,
-// contiguous) plus `bias` ([K]). `geom`: m, pad, rows, cols, n, h, w; `at`: A^T, m * (m + 2)
+// The channels-last [n, K, h, w] output of the products `prod` ([a*a, n*rows*cols, K], f32, K
+// contiguous: tap-major as bmm makes it, or tile-major as winograd_conv does) plus `bias` ([K]). `geom`: m, pad, rows, cols, n, h, w; `at`: A^T, m * (m + 2)
 // floats.
 char* grasp_winograd_output(const at::Tensor* prod, const at::Tensor* bias, const int64_t* geom,
                             const float* at, at::Tensor** out) {

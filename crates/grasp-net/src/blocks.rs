@@ -4,7 +4,7 @@ use tch::{nn, nn::Module, Tensor};
 use crate::config::AngleHead;
 use crate::deform::{ConvGeometry, DeformConfig, DeformConv2d};
 use crate::layers::{convert_linear, linear, BatchNorm2d, Conv2d, ConvBn, ConvOp, Converter, WeightInit};
-use crate::merged::MergedMaps;
+use crate::merged::{forward_stacked, MergedMaps};
 use crate::model::ScaleOutput;
 
 /// GR-ConvNet's residual block: `x + bn2(conv2(relu(bn1(conv1(x)))))`, 3x3 convs, no ReLU after
@@ -139,8 +139,9 @@ impl Lfeb {
     pub fn forward(&self, x: &Tensor) -> Tensor {
         let mut features = vec![x.shallow_clone()];
         for conv in &self.dense {
-            let y = conv.forward(&Tensor::cat(&features, 1)).relu_();
-            features.push(y);
+            // cat copies even a single tensor: the first layer reads the block input itself.
+            let input = if features.len() == 1 { x.shallow_clone() } else { Tensor::cat(&features, 1) };
+            features.push(conv.forward(&input).relu_());
         }
         self.fuse.forward(&Tensor::cat(&features, 1)).relu_()
     }
@@ -229,18 +230,10 @@ impl Head {
     }
 
     pub fn forward(&self, x: &Tensor) -> ScaleOutput {
-        if let Some(m) = &self.merged {
-            return m.forward(x);
+        match &self.merged {
+            Some(m) => m.forward(x),
+            None => forward_stacked(&self.quality, &self.angle, &self.width, x),
         }
-        let mut out = ScaleOutput {
-            quality: self.quality.forward(x),
-            angle: None,
-            cos2: None,
-            sin2: None,
-            width: self.width.forward(x),
-        };
-        self.angle.forward(x, &mut out);
-        out
     }
 
     pub fn macs(&self, hw: [i64; 2]) -> i64 {

@@ -21,8 +21,8 @@ use crate::blocks::{AngleOut, ResBlock};
 use crate::config::NetConfig;
 use crate::deform::ConvGeometry;
 use crate::layers::{BatchNorm2d, Conv2d, ConvBn, ConvOp, ConvTranspose2d, Converter, WeightInit};
-use crate::merged::MergedMaps;
-use crate::model::{GraspModel, NetOutput, ScaleOutput};
+use crate::merged::{forward_stacked, MergedMaps};
+use crate::model::{GraspModel, NetOutput};
 
 pub(crate) struct GrConvNet {
     cfg: NetConfig,
@@ -134,17 +134,10 @@ impl GraspModel for GrConvNet {
         x = self.conv4.forward_t(&x, train).relu_();
         x = self.conv5.forward_t(&x, train).relu_();
         x = self.conv6.forward(&x);
-        if let Some(m) = &self.merged {
-            return NetOutput { scales: vec![m.forward(&x)] };
-        }
-        let mut scale = ScaleOutput {
-            quality: self.pos.forward(&x),
-            angle: None,
-            cos2: None,
-            sin2: None,
-            width: self.width.forward(&x),
+        let scale = match &self.merged {
+            Some(m) => m.forward(&x),
+            None => forward_stacked(&self.pos, &self.angle, &self.width, &x),
         };
-        self.angle.forward(&x, &mut scale);
         NetOutput { scales: vec![scale] }
     }
 

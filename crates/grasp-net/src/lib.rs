@@ -70,6 +70,7 @@ mod net;
 mod paper;
 pub mod peak;
 mod precision;
+pub mod profile;
 pub mod winograd;
 
 pub use config::{AngleHead, ModelKind, NetConfig};

@@ -138,6 +138,20 @@ pub(crate) fn model_config(cfg: &BenchTrainConfig, model: ModelKind) -> TrainCon
     tc
 }
 
+/// A fresh CPU training engine for `tc`'s recipe at `precision` (learning rate 1e-4: the step's
+/// cost does not depend on it).
+pub(crate) fn bench_engine(tc: &TrainConfig, cfg: &BenchTrainConfig, precision: Precision) -> Result<Engine> {
+    Engine::new(
+        &tc.experiment.net,
+        cfg.seed,
+        tch::Device::Cpu,
+        precision,
+        tc.experiment.adam,
+        1e-4,
+        tc.experiment.loss,
+    )
+}
+
 /// The first batch of `ld`'s epoch 0 as input and targets (an error when it is short).
 pub(crate) fn first_batch(
     ld: &grasp_dataset::Loader<Item>,
@@ -190,15 +204,7 @@ pub fn bench_train(cfg: &BenchTrainConfig) -> Result<BenchTrainReport> {
         pipeline.insert(model.to_string(), samples as f64 / t.elapsed().as_secs_f64());
         let mut with_data = std::collections::BTreeMap::new();
         for &precision in &cfg.precisions {
-            let mut engine = Engine::new(
-                &tc.experiment.net,
-                cfg.seed,
-                tch::Device::Cpu,
-                precision,
-                tc.experiment.adam,
-                1e-4,
-                tc.experiment.loss,
-            )?;
+            let mut engine = bench_engine(&tc, cfg, precision)?;
             // Network only, on one fixed batch.
             let (x, y) = first_batch(&ld, &dir, cfg.batch)?;
             let mut times = Vec::new();

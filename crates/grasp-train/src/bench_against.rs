@@ -4,9 +4,8 @@
 use crate::against_pytorch::{
     cpu_name, interleave, Pass, PassKind, PytorchSide, Ratio, Spread, PYTORCH_LAYOUTS,
 };
-use crate::bench::{bench_dataset, first_batch, model_config, BenchTrainConfig};
+use crate::bench::{bench_dataset, bench_engine, first_batch, model_config, BenchTrainConfig};
 use crate::data::{loader, ItemMaker, ItemUse};
-use crate::engine::Engine;
 use crate::error::Result;
 use grasp_net::{InferenceModel, InferenceOptions, ModelKind, NetConfig, Precision};
 use serde::Serialize;
@@ -149,15 +148,7 @@ pub fn train_against_pytorch(cfg: &AgainstConfig) -> Result<AgainstReport> {
         let maker = ItemMaker::new(&tc.experiment, ItemUse::Train)?;
         let ld = loader(&dataset, (0..n).collect(), maker, cfg.batch, tc.runtime.workers, 0);
         let (x, y) = first_batch(&ld, &dir, cfg.batch)?;
-        let engine = Engine::new(
-            &tc.experiment.net,
-            0,
-            Device::Cpu,
-            cfg.train_precision,
-            tc.experiment.adam,
-            1e-4,
-            tc.experiment.loss,
-        )?;
+        let engine = bench_engine(&tc, &bench, cfg.train_precision)?;
         report.parameters.insert(ours_name(model).into(), grasp_net::param_count(&engine.vs));
         report
             .mult_adds

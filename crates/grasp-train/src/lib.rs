@@ -38,6 +38,7 @@ pub mod adam;
 pub mod against_pytorch;
 pub mod bench;
 pub mod bench_against;
+pub mod bench_profile;
 pub mod checkpoint;
 pub mod ckfiles;
 mod config;

@@ -2,6 +2,7 @@
 use anyhow::Result;
 use grasp_net::{ModelKind, Precision};
 use grasp_train::bench_against::{AgainstConfig, AgainstReport};
+use grasp_train::bench_profile::StepProfile;
 use grasp_train::{bench_train, BenchTrainConfig};
 use std::path::PathBuf;
 
@@ -42,12 +43,24 @@ pub struct Args {
     /// --against-pytorch: timed rounds (one step of every side each).
     #[arg(long, default_value_t = 8)]
     pub rounds: usize,
+    /// Profile --iters network-only steps of each model (fp32 unless --precision is given) and
+    /// print the ops that take the time, by self time per step.
+    #[arg(long, conflicts_with = "against_pytorch")]
+    pub profile: bool,
+    /// --profile: also write each profile's Chrome trace (Perfetto, chrome://tracing) to
+    /// DIR/<model>-<precision>.json.
+    #[arg(long, value_name = "DIR", requires = "profile")]
+    pub trace: Option<PathBuf>,
+    /// --profile: rows printed per table.
+    #[arg(long, default_value_t = 25)]
+    pub top: usize,
 }
 
 pub fn run(a: Args) -> Result<()> {
     if a.against_pytorch {
         return against_pytorch(&a);
     }
+    let profiling = a.profile;
     let mut cfg = BenchTrainConfig {
         size: a.size,
         batch: a.batch,
@@ -63,6 +76,12 @@ pub fn run(a: Args) -> Result<()> {
     }
     if !a.precision.is_empty() {
         cfg.precisions = a.precision;
+    } else if profiling {
+        cfg.precisions = vec![Precision::Fp32];
+    }
+    if profiling {
+        let profiles = grasp_train::bench_profile::profile_train(&cfg, a.trace.as_deref())?;
+        return print_profiles(&profiles, a.top, a.json);
     }
     let r = bench_train(&cfg)?;
     if a.json {
@@ -99,6 +118,34 @@ pub fn run(a: Args) -> Result<()> {
         "anchor: GR-ConvNet PyTorch fp32, network only: {} samples/s",
         r.anchor_grconvnet_pytorch_fp32_samples_per_s
     );
+    Ok(())
+}
+
+fn print_profiles(profiles: &[StepProfile], top: usize, json: bool) -> Result<()> {
+    if json {
+        println!("{}", serde_json::to_string_pretty(profiles)?);
+        return Ok(());
+    }
+    for p in profiles {
+        println!(
+            "{} {}: {:.0} ms per step over {} profiled steps (self time per step, ms){}",
+            p.model,
+            p.precision,
+            p.step_ms,
+            p.steps,
+            p.trace.as_ref().map_or(String::new(), |t| format!("; trace {t}"))
+        );
+        for (title, rows, shapes) in
+            [("by op", &p.by_name, false), ("by op and input shapes", &p.by_shape, true)]
+        {
+            println!("  {title}:");
+            for o in rows.iter().take(top) {
+                let share = 100.0 * o.self_ms / p.step_ms;
+                let shape = if shapes { format!("  {}", o.shapes) } else { String::new() };
+                println!("  {:>9.1} {share:>5.1}% {:>6}x  {}{shape}", o.self_ms, o.calls, o.name);
+            }
+        }
+    }
     Ok(())
 }
 
