@@ -19,8 +19,9 @@
 
 namespace grasp {
 
-// A malloc'd copy of `what`, for the Rust side to free with `grasp_native_free_error`.
-inline char* error_copy(const char* what) {
+// A malloc'd copy of `what` (an error message, the profiler's summary), for the Rust side to
+// free with `grasp_native_free_error` (`take_string` in src/deform/native.rs).
+inline char* malloc_copy(const char* what) {
   const size_t len = std::strlen(what);
   char* out = static_cast<char*>(std::malloc(len + 1));
   if (out) std::memcpy(out, what, len + 1);
@@ -36,9 +37,9 @@ inline char* error_copy(const char* what) {
     __VA_ARGS__;                                                    \
     return nullptr;                                                 \
   } catch (const c10::Error& e) {                                   \
-    return grasp::error_copy(e.what_without_backtrace());           \
+    return grasp::malloc_copy(e.what_without_backtrace());           \
   } catch (const std::exception& e) {                               \
-    return grasp::error_copy(e.what());                             \
+    return grasp::malloc_copy(e.what());                             \
   } catch (...) {                                                   \
-    return grasp::error_copy(name ": unknown C++ exception");       \
+    return grasp::malloc_copy(name ": unknown C++ exception");       \
   }

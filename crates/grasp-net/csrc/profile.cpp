@@ -108,6 +108,6 @@ extern "C" char* grasp_profile_stop(const char* trace_path, char** summary) {
     auto result = torch::autograd::profiler::disableProfiler();
     TORCH_CHECK(result, "the profiler was not running");
     if (trace_path) result->save(trace_path);
-    *summary = grasp::error_copy(summarise(result->events()).c_str());
+    *summary = grasp::malloc_copy(summarise(result->events()).c_str());
   })
 }

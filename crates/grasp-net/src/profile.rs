@@ -82,31 +82,20 @@ pub fn profile<T>(trace: Option<&Path>, f: impl FnOnce() -> T) -> Result<(T, Vec
 #[cfg(grasp_native_deform)]
 #[allow(unsafe_code)] // the FFI calls and the ownership of the strings they return
 mod native {
-    use std::ffi::{CStr, CString};
+    use std::ffi::CString;
     use std::os::raw::c_char;
     use std::path::Path;
 
+    use crate::deform::take_string;
     use crate::error::NetError;
 
     extern "C" {
         fn grasp_profile_start() -> *mut c_char;
         fn grasp_profile_stop(trace_path: *const c_char, summary: *mut *mut c_char) -> *mut c_char;
-        fn grasp_native_free_error(message: *mut c_char);
-    }
-
-    /// The text of a string the kernel malloc'd, freed here (None for null).
-    fn take(s: *mut c_char) -> Option<String> {
-        if s.is_null() {
-            return None;
-        }
-        // SAFETY: non-null strings from csrc/ are NUL-terminated and malloc'd for us to free.
-        let text = unsafe { CStr::from_ptr(s) }.to_string_lossy().into_owned();
-        unsafe { grasp_native_free_error(s) };
-        Some(text)
     }
 
     fn check(error: *mut c_char) -> Result<(), NetError> {
-        take(error).map_or(Ok(()), |e| Err(NetError::Config(format!("profiler: {e}"))))
+        take_string(error).map_or(Ok(()), |e| Err(NetError::Config(format!("profiler: {e}"))))
     }
 
     pub fn start() -> Result<(), NetError> {
@@ -126,7 +115,7 @@ mod native {
         let error = unsafe {
             grasp_profile_stop(path.as_ref().map_or(std::ptr::null(), |p| p.as_ptr()), &mut summary)
         };
-        let text = take(summary);
+        let text = take_string(summary);
         check(error)?;
         Ok(text.unwrap_or_default())
     }

@@ -152,6 +152,22 @@ pub(crate) fn bench_engine(tc: &TrainConfig, cfg: &BenchTrainConfig, precision: 
     )
 }
 
+/// `model`'s recipe and the one fixed batch its network-only steps train on (the first of epoch
+/// 0 of `dataset`, loaded from `dir`).
+pub(crate) fn model_batch(
+    cfg: &BenchTrainConfig,
+    dataset: &Arc<CachedDataset>,
+    dir: &std::path::Path,
+    model: ModelKind,
+) -> Result<(TrainConfig, tch::Tensor, Vec<grasp_net::ScaleTargets>)> {
+    let tc = model_config(cfg, model);
+    let maker = ItemMaker::new(&tc.experiment, ItemUse::Train)?;
+    let n = grasp_dataset::Dataset::len(dataset.as_ref());
+    let ld = loader(dataset, (0..n).collect(), maker, cfg.batch, tc.runtime.workers, cfg.seed);
+    let (x, y) = first_batch(&ld, dir, cfg.batch)?;
+    Ok((tc, x, y))
+}
+
 /// The first batch of `ld`'s epoch 0 as input and targets (an error when it is short).
 pub(crate) fn first_batch(
     ld: &grasp_dataset::Loader<Item>,

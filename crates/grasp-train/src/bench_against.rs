@@ -4,8 +4,7 @@
 use crate::against_pytorch::{
     cpu_name, interleave, Pass, PassKind, PytorchSide, Ratio, Spread, PYTORCH_LAYOUTS,
 };
-use crate::bench::{bench_dataset, bench_engine, first_batch, model_config, BenchTrainConfig};
-use crate::data::{loader, ItemMaker, ItemUse};
+use crate::bench::{bench_dataset, bench_engine, model_batch, BenchTrainConfig};
 use crate::error::Result;
 use grasp_net::{InferenceModel, InferenceOptions, ModelKind, NetConfig, Precision};
 use serde::Serialize;
@@ -139,15 +138,11 @@ pub fn train_against_pytorch(cfg: &AgainstConfig) -> Result<AgainstReport> {
     let bench =
         BenchTrainConfig { size: cfg.size, batch: cfg.batch, data: cfg.data.clone(), ..Default::default() };
     let (dir, dataset) = bench_dataset(&bench)?;
-    let n = grasp_dataset::Dataset::len(dataset.as_ref());
     let mut report = empty_report(cfg, PassKind::Train);
     report.ours = cfg.train_precision.name().to_string();
     let mut engines = Vec::new();
     for model in MODELS {
-        let tc = model_config(&bench, model);
-        let maker = ItemMaker::new(&tc.experiment, ItemUse::Train)?;
-        let ld = loader(&dataset, (0..n).collect(), maker, cfg.batch, tc.runtime.workers, 0);
-        let (x, y) = first_batch(&ld, &dir, cfg.batch)?;
+        let (tc, x, y) = model_batch(&bench, &dataset, &dir, model)?;
         let engine = bench_engine(&tc, &bench, cfg.train_precision)?;
         report.parameters.insert(ours_name(model).into(), grasp_net::param_count(&engine.vs));
         report

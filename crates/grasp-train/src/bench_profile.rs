@@ -1,7 +1,6 @@
 //! `grasp bench-train --profile`: where one training step's time goes, per op, for each model and
 //! precision of a [`BenchTrainConfig`] (network only, on one fixed batch, after the warm-up).
-use crate::bench::{bench_dataset, bench_engine, first_batch, model_config, BenchTrainConfig};
-use crate::data::{loader, ItemMaker, ItemUse};
+use crate::bench::{bench_dataset, bench_engine, model_batch, BenchTrainConfig};
 use crate::error::{Result, TrainError};
 use grasp_net::profile::{by_name, profile, OpTime};
 use serde::Serialize;
@@ -37,13 +36,9 @@ pub fn profile_train(cfg: &BenchTrainConfig, trace_dir: Option<&Path>) -> Result
         std::fs::create_dir_all(d).map_err(|e| TrainError::io(d, e))?;
     }
     let (dir, dataset) = bench_dataset(cfg)?;
-    let n = grasp_dataset::Dataset::len(dataset.as_ref());
     let mut out = Vec::new();
     for &model in &cfg.models {
-        let tc = model_config(cfg, model);
-        let maker = ItemMaker::new(&tc.experiment, ItemUse::Train)?;
-        let ld = loader(&dataset, (0..n).collect(), maker, cfg.batch, tc.runtime.workers, cfg.seed);
-        let (x, y) = first_batch(&ld, &dir, cfg.batch)?;
+        let (tc, x, y) = model_batch(cfg, &dataset, &dir, model)?;
         for &precision in &cfg.precisions {
             let mut engine = bench_engine(&tc, cfg, precision)?;
             for _ in 0..cfg.warmup {

@@ -8,8 +8,8 @@ mod sample;
 
 pub use layer::{DeformConfig, DeformConv2d};
 pub(crate) use native::env_switch;
-#[cfg(grasp_native_deform)]
-pub(crate) use native::kernel_result;
 pub(crate) use native::tracing;
 pub use native::{cpu_sampler, fused_kernel_built, with_sampler, SAMPLER_ENV};
+#[cfg(grasp_native_deform)]
+pub(crate) use native::{kernel_result, take_string};
 pub use op::{deform_conv2d, deform_conv2d_sampled, ConvGeometry, Sampler};

@@ -166,10 +166,21 @@ pub(crate) fn kernel_result(
         // `Tensor` now owns (tch frees it with `at_free`, i.e. `delete`).
         return Ok(unsafe { Tensor::from_ptr(out) });
     }
-    // SAFETY: a non-null error is a NUL-terminated string the kernel malloc'd for us to free.
-    let message = unsafe { std::ffi::CStr::from_ptr(error) }.to_string_lossy().into_owned();
-    unsafe { ffi::grasp_native_free_error(error) };
-    Err(message)
+    Err(take_string(error).unwrap_or_default())
+}
+
+/// The text of a string a native entry point malloc'd for us (an error message, the profiler's
+/// summary), freed here; `None` for null. The one owner of such strings.
+#[cfg(grasp_native_deform)]
+#[allow(unsafe_code)]
+pub(crate) fn take_string(s: *mut std::os::raw::c_char) -> Option<String> {
+    if s.is_null() {
+        return None;
+    }
+    // SAFETY: non-null strings from csrc/ are NUL-terminated and malloc'd for us to free.
+    let text = unsafe { std::ffi::CStr::from_ptr(s) }.to_string_lossy().into_owned();
+    unsafe { ffi::grasp_native_free_error(s) };
+    Some(text)
 }
 
 #[cfg(not(grasp_native_deform))]

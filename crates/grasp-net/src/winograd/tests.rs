@@ -1,5 +1,7 @@
 use super::*;
 
+/// `max|a - b| / max|b|`: relative to the reference's own scale, without the floor of 1 of
+/// `crate::deform::fixtures::rel_error` (these convolutions' outputs are well below 1).
 pub(crate) fn rel_error(a: &Tensor, b: &Tensor) -> f64 {
     f64::try_from((a - b).abs().max()).unwrap() / f64::try_from(b.abs().max()).unwrap()
 }
