@@ -1,6 +1,6 @@
 //! grasp-net's build script: the rpath of the shared `../build.rs`, then the fused CPU kernels
 //! (the deformable conv's sampling, `csrc/deform_columns.cpp`, and Winograd's transforms,
-//! `csrc/winograd.cpp`), compiled against the libtorch that
+//! `csrc/winograd.cpp`, and the training 3x3s on them, `csrc/winograd_train.cpp`), compiled against the libtorch that
 //! torch-sys links (its headers sit beside its lib folder, in the PyPI wheel as in the C++
 //! archive). Where that cannot be done the crate still builds, without the `grasp_native_deform`
 //! cfg, and both run as tensor ops everywhere (`src/deform/sample.rs`, `src/winograd.rs`).
@@ -15,6 +15,8 @@ fn main() {
     println!("cargo::rustc-check-cfg=cfg(grasp_native_deform)");
     println!("cargo:rerun-if-changed=csrc/deform_columns.cpp");
     println!("cargo:rerun-if-changed=csrc/winograd.cpp");
+    println!("cargo:rerun-if-changed=csrc/winograd.h");
+    println!("cargo:rerun-if-changed=csrc/winograd_train.cpp");
     println!("cargo:rerun-if-changed=csrc/profile.cpp");
     println!("cargo:rerun-if-changed=csrc/native.h");
     println!("cargo:rerun-if-changed=build/native.rs");
@@ -45,6 +47,9 @@ fn main() {
         .flag("-fopenmp")
         .define("_GLIBCXX_USE_CXX11_ABI", abi.as_str())
         .define("GLOG_USE_GLOG_EXPORT", None)
+        // a * b + c as one FMA where the clone has it (csrc/native.h), as any compiler in its GNU
+        // mode would; ISO C++17 mode turns contraction off.
+        .flag("-ffp-contract=fast")
         .flag("-Wall")
         .flag("-Wextra");
     // System includes: warnings of libtorch's own headers are not ours to fix.
@@ -54,6 +59,7 @@ fn main() {
     build
         .file("csrc/deform_columns.cpp")
         .file("csrc/winograd.cpp")
+        .file("csrc/winograd_train.cpp")
         .file("csrc/profile.cpp")
         .compile("grasp_deform_columns");
     println!("cargo:rustc-cfg=grasp_native_deform");

@@ -11,7 +11,11 @@
 
 // One copy of each kernel per instruction set (AVX-512, AVX2, baseline), picked when the library
 // loads: the binary runs on any x86-64, and the channel loops use the widest vectors there are.
-#if defined(__x86_64__) && defined(__GNUC__)
+// The x86-64 levels (GCC 11+) rather than single features: "avx2" alone leaves out FMA (and an
+// "fma" clone loses to "avx2" in the dispatch order), so every multiply-add took two instructions.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 11
+#define GRASP_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#elif defined(__x86_64__) && defined(__GNUC__)
 #define GRASP_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #else
 #define GRASP_CLONES

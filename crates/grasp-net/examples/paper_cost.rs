@@ -2,7 +2,9 @@
 //! the paper net without each of its parts (deformable conv, GLFF, multi-scale heads), interleaved
 //! pass by pass, with each variant's multiply-adds and its time per multiply-add relative to
 //! GR-ConvNet's; `paper_tensor_ops` is the paper net with the deformable conv sampled by tensor
-//! ops instead of the fused kernel (`deform::with_sampler`). Prints one JSON line per variant.
+//! ops instead of the fused kernel (`deform::with_sampler`), `paper_unblocked` the paper net with
+//! its narrow 3x3s on oneDNN instead of the blocked Winograd path (`winograd::without_blocked`).
+//! Prints one JSON line per variant.
 //!
 //! KIND `bf16` runs every net and its input in bf16 (the weights cast, as bf16 training's
 //! forward and backward run; no fp32 master copy here).
@@ -34,6 +36,7 @@ fn main() {
         ("grconvnet", NetConfig::grconvnet(4)),
         ("paper", paper.clone()),
         ("paper_tensor_ops", paper.clone()),
+        ("paper_unblocked", paper.clone()),
         ("paper_no_deform", NetConfig { deformable: false, ..paper.clone() }),
         ("paper_no_glff", NetConfig { glff: false, ..paper.clone() }),
         ("paper_one_scale", NetConfig { multi_scale: false, ..paper.clone() }),
@@ -71,6 +74,8 @@ fn main() {
             let t = Instant::now();
             if nets[i].0 == "paper_tensor_ops" {
                 grasp_net::deform::with_sampler(grasp_net::deform::Sampler::TensorOps, || step(net.as_ref()));
+            } else if nets[i].0 == "paper_unblocked" {
+                grasp_net::winograd::without_blocked(|| step(net.as_ref()));
             } else {
                 step(net.as_ref());
             }

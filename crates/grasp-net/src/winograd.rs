@@ -25,6 +25,7 @@ use tch::{Device, Kind, Tensor};
 
 mod train;
 pub(crate) use train::conv3x3_train;
+pub use train::without_blocked;
 pub use train::{training_weight_grads, CONV_GRAD_ENV};
 
 /// How the Winograd transforms run in this build, in words (`grasp doctor`).
@@ -263,7 +264,7 @@ mod native {
             x: *const C_tensor,
             w: *const C_tensor,
             bias: *const C_tensor,
-            wide: bool,
+            mode: i64,
             mats: usize,
             out: *mut *mut C_tensor,
         ) -> *mut c_char;
@@ -292,10 +293,10 @@ mod native {
     }
 
     /// The autograd-tracked 3x3 convolution; `mats` from [`conv3x3_matrices`] (never freed).
-    pub fn conv3x3(x: &Tensor, w: &Tensor, bias: &Tensor, wide: bool, mats: usize) -> Result<Tensor, String> {
+    pub fn conv3x3(x: &Tensor, w: &Tensor, bias: &Tensor, mode: i64, mats: usize) -> Result<Tensor, String> {
         let mut out = std::ptr::null_mut();
         // SAFETY: live tensors; `mats` is a non-null handle the kernel made and never frees.
-        let error = unsafe { grasp_conv3x3(x.as_ptr(), w.as_ptr(), bias.as_ptr(), wide, mats, &mut out) };
+        let error = unsafe { grasp_conv3x3(x.as_ptr(), w.as_ptr(), bias.as_ptr(), mode, mats, &mut out) };
         result(error, out)
     }
 
@@ -333,7 +334,7 @@ mod native {
         0
     }
 
-    pub fn conv3x3(_: &Tensor, _: &Tensor, _: &Tensor, _: bool, _: usize) -> Result<Tensor, String> {
+    pub fn conv3x3(_: &Tensor, _: &Tensor, _: &Tensor, _: i64, _: usize) -> Result<Tensor, String> {
         Err("built without the native kernels".into())
     }
 

@@ -1,5 +1,7 @@
 //! The training graph's stride-1 "same" 3x3s with their weight gradients in the F(4,3) Winograd
-//! domain, through the autograd function of `csrc/winograd.cpp` (docs/speed.md, stop 24).
+//! domain, through the autograd function of `csrc/winograd_train.cpp` (docs/speed.md, stops 24
+//! and 26).
+use std::cell::Cell;
 use std::sync::OnceLock;
 use tch::{Device, Kind, Tensor};
 
@@ -18,10 +20,11 @@ fn winograd_grads_enabled() -> bool {
 
 /// A training-graph convolution `x * weight + bias` with stride 1, padding 1 and a 3x3 kernel,
 /// its weight gradient computed in the F(4,3) Winograd domain (`dW = kron(G, G)^T sum_tiles
-/// V^T (A dY A^T)`: 36 products per 16 outputs against 144 direct). Where [`Winograd::fits`] takes
-/// the shape (wide) the forward and the input gradient run as Winograd convolutions too, the
-/// forward's V kept for the weight gradient; elsewhere they are oneDNN's, so the forward is
-/// `conv2d`'s. Under `no_grad` it is `conv2d`. `None` where it does not apply (no gradient wanted,
+/// V^T (A dY A^T)`: 36 products per 16 outputs against 144 direct). The forward and the input
+/// gradient take the shape's [`Path`]: Winograd convolutions over the whole tensor where
+/// [`Winograd::fits`] takes it (the forward's V kept for the weight gradient), a block of tiles
+/// at a time from [`Path::BLOCKED_MIN_CIN_COUT`], else oneDNN's (the forward then `conv2d`'s to
+/// the bit). Under `no_grad` it is `conv2d`. `None` where it does not apply (no gradient wanted,
 /// as for an inference copy's detached weights; another shape; not f32 on the CPU; under the JIT
 /// tracer; built without the kernels; or [`CONV_GRAD_ENV`] = `direct`): the caller takes `conv2d`.
 pub(crate) fn conv3x3_train(
@@ -63,8 +66,55 @@ pub(crate) fn conv3x3_train(
             &empty
         }
     };
-    let wide = Winograd::fits(&weight.size(), g.stride, g.padding, g.dilation);
-    (mats != 0).then(|| native::conv3x3(x, weight, bias, wide, mats).ok()).flatten()
+    let path = Path::of(&weight.size());
+    (mats != 0).then(|| native::conv3x3(x, weight, bias, path as i64, mats).ok()).flatten()
+}
+
+/// How a training 3x3 runs its forward and input gradient (`csrc/winograd_train.cpp`'s `Path`, the
+/// same numbers); the weight gradient is the Winograd-domain one on every path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Path {
+    /// oneDNN's direct convolution: the narrowest convs, whose GEMMs in the Winograd domain are
+    /// too thin to pay for the transforms.
+    Direct = 0,
+    /// Winograd, a cache-sized block of tiles at a time (transforms and GEMM per block), V not
+    /// kept.
+    Blocked = 1,
+    /// Winograd over the whole tensor, V kept from the forward for the weight gradient
+    /// ([`Winograd::fits`]).
+    Wide = 2,
+}
+
+impl Path {
+    /// `Cin * Cout` from which a narrow conv takes the blocked path: at batch 8 on the paper net's
+    /// shapes it beat oneDNN from 64 -> 32 at 112 px up, and lost at 64 -> 16 and 32 -> 32 at 224
+    /// px (docs/speed.md, stop 26).
+    pub const BLOCKED_MIN_CIN_COUT: i64 = 2048;
+
+    pub(crate) fn of(weight_kcij: &[i64]) -> Self {
+        if Winograd::fits(weight_kcij, [1, 1], [1, 1], [1, 1]) {
+            Path::Wide
+        } else if weight_kcij[0] * weight_kcij[1] >= Self::BLOCKED_MIN_CIN_COUT && !UNBLOCKED.with(Cell::get)
+        {
+            Path::Blocked
+        } else {
+            Path::Direct
+        }
+    }
+}
+
+thread_local! {
+    static UNBLOCKED: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Runs `f` with this thread's training 3x3s on [`Path::Direct`] where they would take
+/// [`Path::Blocked`]: for racing the two pass by pass in one process (`examples/paper_cost.rs`).
+/// A backward pass runs what its forward recorded.
+pub fn without_blocked<R>(f: impl FnOnce() -> R) -> R {
+    let before = UNBLOCKED.with(|c| c.replace(true));
+    let out = f();
+    UNBLOCKED.with(|c| c.set(before));
+    out
 }
 
 /// How the training graph's 3x3s take their weight gradients on the CPU in fp32, in words
@@ -90,14 +140,21 @@ mod tests {
         tch::manual_seed(5);
         let opts = (Kind::Float, Device::Cpu);
         let g = ConvGeometry::square(1, 1, 1);
-        // Narrow (oneDNN forward and input gradient) and wide (all Winograd) shapes.
-        for (cout, cin, n, h, w, bias, cl) in [
-            (16, 8, 2, 13, 10, true, false),
-            (8, 24, 3, 8, 8, false, true),
-            (5, 3, 1, 1, 7, true, false),
-            (128, 96, 2, 9, 14, true, true),
-            (96, 128, 1, 6, 5, false, false),
+        // Every path: direct (oneDNN forward and input gradient), blocked (several blocks, the
+        // last one short; channels by 16, 8 and 1) and wide.
+        for (cout, cin, n, h, w, bias, cl, path) in [
+            (16, 8, 2, 13, 10, true, false, Path::Direct),
+            (8, 24, 3, 8, 8, false, true, Path::Direct),
+            (5, 3, 1, 1, 7, true, false, Path::Direct),
+            (32, 64, 2, 50, 50, true, true, Path::Blocked),
+            (60, 40, 1, 7, 9, false, false, Path::Blocked),
+            (32, 96, 1, 9, 14, true, true, Path::Blocked),
+            (128, 96, 2, 9, 14, true, true, Path::Wide),
+            (96, 128, 1, 6, 5, false, false, Path::Wide),
         ] {
+            assert_eq!(Path::of(&[cout, cin, 3, 3]), path, "{cout}x{cin}");
+            let unblocked = if path == Path::Blocked { Path::Direct } else { path };
+            assert_eq!(without_blocked(|| Path::of(&[cout, cin, 3, 3])), unblocked, "{cout}x{cin} unblocked");
             let weight = (Tensor::randn([cout, cin, 3, 3], opts) / 10.0).set_requires_grad(true);
             let b = bias.then(|| Tensor::randn([cout], opts).set_requires_grad(true));
             let x = Tensor::randn([n, cin, h, w], opts);
@@ -112,17 +169,17 @@ mod tests {
             let ours = conv3x3_train(&x, &weight, b.as_ref(), &g);
             assert_eq!(ours.is_some(), native::BUILT, "taken wherever the kernels were built");
             let Some(ours) = ours else { continue };
-            let wide = Winograd::fits(&weight.size(), [1, 1], [1, 1], [1, 1]);
+            let winograd = path != Path::Direct;
             let forward_err = rel_error(&ours, &direct);
             assert!(
-                if wide { forward_err < 5e-5 } else { forward_err == 0.0 },
+                if winograd { forward_err < 5e-5 } else { forward_err == 0.0 },
                 "forward differs by {forward_err}"
             );
             for (i, (a, d)) in grads(ours).iter().zip(grads(direct).iter()).enumerate() {
-                // F(4,3)'s rounding in a wide conv's input gradient (a Winograd convolution, as
-                // its forward); a narrow one's input gradient is oneDNN's.
+                // F(4,3)'s rounding in a Winograd path's input gradient (a Winograd convolution,
+                // as its forward); a direct one's input gradient is oneDNN's.
                 let err = rel_error(a, d);
-                let bound = if wide { 5e-5 } else { 1e-5 };
+                let bound = if winograd { 5e-5 } else { 1e-5 };
                 assert!(err < bound, "{cout}x{cin} on {n}x{h}x{w}: gradient {i} differs by {err}");
             }
         }
