@@ -32,6 +32,13 @@ struct Matrices {
   at::Tensor gg, gg_t;
 };
 
+// U [a*a, c, k] = kron(G, G) w of the weight `w` [k, c, 3, 3]: what the tiles are multiplied by
+// (weight_from below goes the other way).
+at::Tensor weight_tiles(const at::Tensor& w, const Matrices& mat) {
+  const int64_t k = w.size(0), c = w.size(1), a = mat.m + 2;
+  return mat.gg.mm(w.permute({2, 3, 1, 0}).reshape({9, c * k})).view({a * a, c, k});
+}
+
 // The Winograd convolution (pad 1) of the channels-last `xc` [n, c, h, w] with `w` [k, c, 3, 3]
 // plus `bias` [k], and the input transform V it made.
 std::pair<at::Tensor, at::Tensor> winograd_conv(const at::Tensor& xc, const at::Tensor& w, const at::Tensor& bias,
@@ -39,7 +46,7 @@ std::pair<at::Tensor, at::Tensor> winograd_conv(const at::Tensor& xc, const at::
   const int64_t n = xc.size(0), c = xc.size(1), h = xc.size(2), wd = xc.size(3), k = w.size(0);
   const int64_t m = mat.m, a = m + 2, rows = (h + m - 1) / m, cols = (wd + m - 1) / m;
   at::Tensor v = transform_tiles(Tiles{n, c, h, wd, m, a, 1, rows, cols}, a, xc, mat.bt.data());
-  const at::Tensor u = mat.gg.mm(w.permute({2, 3, 1, 0}).reshape({9, c * k})).view({a * a, c, k});
+  const at::Tensor u = weight_tiles(w, mat);
   const int64_t geom[7] = {m, 1, rows, cols, n, h, wd};
   // Products tile-major too (bmm writes into the strided view), so each output tile reads one
   // contiguous block.
@@ -80,7 +87,7 @@ at::Tensor winograd_conv_blocked(const at::Tensor& xc, const at::Tensor& w, cons
   const int64_t m = mat.m, a = m + 2, rows = (h + m - 1) / m, cols = (wd + m - 1) / m;
   const Tiles t{n, c, h, wd, m, a, 1, rows, cols};
   const Tiles to{n, k, h, wd, m, a, 1, rows, cols};
-  const at::Tensor u = mat.gg.mm(w.permute({2, 3, 1, 0}).reshape({9, c * k})).view({a * a, c, k}).contiguous();
+  const at::Tensor u = weight_tiles(w, mat);
   at::Tensor y = at::empty({n, k, h, wd}, xc.options().memory_format(at::MemoryFormat::ChannelsLast));
   const at::Tensor b = bias.contiguous();
   const int64_t count = t.count(), block = block_tiles(a, c, k), blocks = (count + block - 1) / block;
