@@ -216,6 +216,97 @@ struct Conv3x3 : public torch::autograd::Function<Conv3x3> {
   }
 };
 
+// The training graph's stride-2 convs with padding 1 (src/winograd/strided.rs): a 3x3 or 4x4
+// conv (`Down`) and a 4x4 transposed conv (`Up`, output twice the input). Forward and input
+// gradient are oneDNN's; the weight gradient, which oneDNN ran at a third of its forward's speed
+// on these shapes (docs/speed.md, stop 27), splits by the phase (row and column parity) of the
+// full-resolution side's pixels: each phase's share is the weight gradient of a stride-1 "same"
+// 3x3 between the half-resolution tensors (weight_grad), whose taps are the kernel's taps of
+// that phase.
+enum class Strided : int64_t { Down = 0, Up = 1 };
+
+// Phase (p, q) of `t`: its pixels (2i + p, 2j + q), zero-padded to h x w, channels-last.
+at::Tensor phase(const at::Tensor& t, int64_t p, int64_t q, int64_t h, int64_t w) {
+  at::Tensor s = t.slice(2, p, INT64_MAX, 2).slice(3, q, INT64_MAX, 2);
+  if (s.size(2) != h || s.size(3) != w) s = at::constant_pad_nd(s, {0, w - s.size(3), 0, h - s.size(2)});
+  return s.contiguous(at::MemoryFormat::ChannelsLast);
+}
+
+// Per kernel tap along an axis: the phase that meets it and its place in that phase's 3x3
+// (Down: y[i] = sum_t x[2i - 1 + t] w[t]; Up: y[2i - 1 + t] += x[i] w[t]).
+struct PhaseTaps {
+  int64_t phase[4], tap[4];
+};
+constexpr PhaseTaps DOWN3{{1, 0, 1}, {0, 1, 1}}, DOWN4{{1, 0, 1, 0}, {0, 1, 1, 2}}, UP4{{1, 0, 1, 0}, {2, 1, 1, 0}};
+
+// dL/dW of a `Strided` conv: `w` [k, c, kh, kw] (Down) or [c, k, 4, 4] (Up), `x` its input and
+// `gy` its output gradient.
+at::Tensor strided_weight_grad(Strided kind, const at::Tensor& x, const at::Tensor& gy, const at::Tensor& w,
+                               const Matrices& mat) {
+  RECORD_FUNCTION("grasp::strided_weight_grad", std::vector<c10::IValue>({x, gy}));
+  const bool up = kind == Strided::Up;
+  const int64_t taps = w.size(2);
+  const PhaseTaps& pt = up ? UP4 : taps == 3 ? DOWN3 : DOWN4;
+  // The half-resolution side's size: each phase of the other side is padded (or is) that size.
+  const at::Tensor xc = x.contiguous(at::MemoryFormat::ChannelsLast);
+  const at::Tensor gc = gy.contiguous(at::MemoryFormat::ChannelsLast);
+  const int64_t h = (up ? x : gy).size(2), wd = (up ? x : gy).size(3);
+  at::Tensor grads[2][2];
+  for (int64_t p = 0; p < 2; ++p) {
+    for (int64_t q = 0; q < 2; ++q) {
+      if (!up && taps == 3 && p == 0 && q == 0) {
+        // Phase (0, 0) of a 3x3 meets only the centre tap: one GEMM over the pixels.
+        const at::Tensor xs = phase(xc, 0, 0, h, wd).permute({0, 2, 3, 1}).reshape({-1, x.size(1)});
+        grads[0][0] = gc.permute({0, 2, 3, 1}).reshape({-1, gy.size(1)}).t().mm(xs);  // [k, c]
+      } else {
+        grads[p][q] = up ? weight_grad(xc, phase(gc, p, q, h, wd), mat) : weight_grad(phase(xc, p, q, h, wd), gc, mat);
+      }
+    }
+  }
+  at::Tensor gw = at::empty(w.sizes(), w.options());
+  for (int64_t i = 0; i < taps; ++i) {
+    for (int64_t j = 0; j < taps; ++j) {
+      const at::Tensor& g = grads[pt.phase[i]][pt.phase[j]];
+      const at::Tensor tap = g.dim() == 2 ? g : g.select(3, pt.tap[j]).select(2, pt.tap[i]);  // [k, c]
+      gw.select(3, j).select(2, i).copy_(up ? tap.t() : tap);
+    }
+  }
+  return gw;
+}
+
+// The conv of a `Strided` kind, as conv2d / conv_transpose2d compute it.
+at::Tensor strided_conv(Strided kind, const at::Tensor& x, const at::Tensor& w, const c10::optional<at::Tensor>& b) {
+  return at::convolution(x, w, b, {2, 2}, {1, 1}, {1, 1}, kind == Strided::Up, {0, 0}, 1);
+}
+
+struct StridedConv : public torch::autograd::Function<StridedConv> {
+  static at::Tensor forward(torch::autograd::AutogradContext* ctx, const at::Tensor& x, const at::Tensor& w,
+                            const at::Tensor& bias, int64_t kind, const Matrices* mat) {
+    ctx->save_for_backward({x, w});
+    ctx->saved_data["has_bias"] = bias.numel() > 0;
+    ctx->saved_data["mat"] = reinterpret_cast<int64_t>(mat);
+    ctx->saved_data["kind"] = kind;
+    const c10::optional<at::Tensor> b = bias.numel() > 0 ? c10::optional<at::Tensor>(bias) : c10::nullopt;
+    return strided_conv(static_cast<Strided>(kind), x, w, b);
+  }
+
+  static torch::autograd::variable_list backward(torch::autograd::AutogradContext* ctx,
+                                                 torch::autograd::variable_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const at::Tensor &x = saved[0], &w = saved[1], &gy = grads[0];
+    const auto* mat = reinterpret_cast<const Matrices*>(ctx->saved_data["mat"].toInt());
+    const Strided kind = static_cast<Strided>(ctx->saved_data["kind"].toInt());
+    at::Tensor gx, gw, gb;
+    if (gy.defined() && ctx->needs_input_grad(0)) {
+      gx = std::get<0>(at::convolution_backward(gy, x, w, c10::nullopt, {2, 2}, {1, 1}, {1, 1}, kind == Strided::Up,
+                                                {0, 0}, 1, {true, false, false}));
+    }
+    if (gy.defined() && ctx->needs_input_grad(1)) gw = strided_weight_grad(kind, x, gy, w, *mat);
+    if (gy.defined() && ctx->saved_data["has_bias"].toBool() && ctx->needs_input_grad(2)) gb = gy.sum({0, 2, 3});
+    return {gx, gw, gb, at::Tensor(), at::Tensor()};
+  }
+};
+
 }  // namespace
 
 extern "C" {
@@ -253,6 +344,35 @@ char* grasp_conv3x3(const at::Tensor* x, const at::Tensor* w, const at::Tensor* 
     const c10::optional<at::Tensor> b = bias->numel() > 0 ? c10::optional<at::Tensor>(*bias) : c10::nullopt;
     at::Tensor y = graph ? Conv3x3::apply(*x, *w, *bias, path, static_cast<const Matrices*>(mat))
                          : at::convolution(*x, *w, b, {1, 1}, {1, 1}, {1, 1}, false, {0, 0}, 1);
+    *out = new at::Tensor(std::move(y));
+  })
+}
+
+// conv2d(x, w, bias, stride 2, padding 1) (`kind` 0, `w` [k, c, 3, 3] or [k, c, 4, 4], the
+// latter on even sizes) or conv_transpose2d(x, w, bias, stride 2, padding 1) (`kind` 1, `w`
+// [c, k, 4, 4]) tracked by autograd as StridedConv; with grad mode off, the plain convolution.
+// `x` [n, c, h, w] and `w` f32 on the CPU; `bias` [k] or empty; `mat` from
+// grasp_conv3x3_matrices.
+char* grasp_conv_strided(const at::Tensor* x, const at::Tensor* w, const at::Tensor* bias, int64_t kind,
+                         const void* mat, at::Tensor** out) {
+  GRASP_TRY_RETURN_ERROR("conv_strided", {
+    check_f32_cpu(*x, "the input");
+    check_f32_cpu(*w, "the weight");
+    TORCH_CHECK(kind == 0 || kind == 1, "conv_strided: no kind ", kind);
+    const bool up = kind == 1;
+    const int64_t taps = w->dim() == 4 ? w->size(2) : 0;
+    TORCH_CHECK(x->dim() == 4 && w->dim() == 4 && w->size(up ? 0 : 1) == x->size(1) && w->size(3) == taps &&
+                    (up ? taps == 4 : taps == 3 || (taps == 4 && x->size(2) % 2 == 0 && x->size(3) % 2 == 0)),
+                "conv_strided: input ", x->sizes(), " and weight ", w->sizes(), " are not a stride-2 ",
+                up ? "transposed " : "", "conv it takes");
+    const int64_t k = w->size(up ? 1 : 0);
+    TORCH_CHECK(bias->numel() == 0 || bias->numel() == k, "conv_strided: bias of ", bias->numel(), " for ", k,
+                " output channels");
+    TORCH_CHECK(mat != nullptr, "conv_strided: no transform matrices");
+    const c10::optional<at::Tensor> b = bias->numel() > 0 ? c10::optional<at::Tensor>(*bias) : c10::nullopt;
+    at::Tensor y = at::GradMode::is_enabled()
+                       ? StridedConv::apply(*x, *w, *bias, kind, static_cast<const Matrices*>(mat))
+                       : strided_conv(static_cast<Strided>(kind), *x, *w, b);
     *out = new at::Tensor(std::move(y));
   })
 }

@@ -120,7 +120,10 @@ impl Conv2d {
             return f.forward(x);
         }
         let g = &self.geometry;
-        if let Some(y) = crate::winograd::conv3x3_train(x, &self.weight, self.bias.as_ref(), g) {
+        let (w, b) = (&self.weight, self.bias.as_ref());
+        if let Some(y) = crate::winograd::conv3x3_train(x, w, b, g)
+            .or_else(|| crate::winograd::conv_down_train(x, w, b, g))
+        {
             return y;
         }
         x.conv2d(&self.weight, self.bias.as_ref(), g.stride, g.padding, g.dilation, 1)
@@ -189,6 +192,12 @@ impl ConvTranspose2d {
     pub fn forward(&self, x: &Tensor) -> Tensor {
         if let Some(f) = self.fast.as_ref().filter(|_| FastConv::takes(x)) {
             return f.forward(x);
+        }
+        let (w, b) = (&self.weight, self.bias.as_ref());
+        if let Some(y) =
+            crate::winograd::conv_up_train(x, w, b, self.stride, self.padding, self.output_padding)
+        {
+            return y;
         }
         x.conv_transpose2d(
             &self.weight,

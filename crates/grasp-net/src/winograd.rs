@@ -23,7 +23,10 @@
 //! the wide ones take their forward and input gradient as Winograd too.
 use tch::{Device, Kind, Tensor};
 
+mod strided;
 mod train;
+pub use strided::without_strided;
+pub(crate) use strided::{conv_down_train, conv_up_train};
 pub(crate) use train::conv3x3_train;
 pub use train::without_blocked;
 pub use train::{training_weight_grads, CONV_GRAD_ENV};
@@ -268,6 +271,14 @@ mod native {
             mats: usize,
             out: *mut *mut C_tensor,
         ) -> *mut c_char;
+        fn grasp_conv_strided(
+            x: *const C_tensor,
+            w: *const C_tensor,
+            bias: *const C_tensor,
+            kind: i64,
+            mats: usize,
+            out: *mut *mut C_tensor,
+        ) -> *mut c_char;
         fn grasp_winograd_input(
             x: *const C_tensor,
             geom: *const i64,
@@ -297,6 +308,21 @@ mod native {
         let mut out = std::ptr::null_mut();
         // SAFETY: live tensors; `mats` is a non-null handle the kernel made and never frees.
         let error = unsafe { grasp_conv3x3(x.as_ptr(), w.as_ptr(), bias.as_ptr(), mode, mats, &mut out) };
+        result(error, out)
+    }
+
+    /// The autograd-tracked stride-2 convolution (`kind`: a `Strided`); `mats` as for [`conv3x3`].
+    pub fn conv_strided(
+        x: &Tensor,
+        w: &Tensor,
+        bias: &Tensor,
+        kind: i64,
+        mats: usize,
+    ) -> Result<Tensor, String> {
+        let mut out = std::ptr::null_mut();
+        // SAFETY: live tensors; `mats` is a non-null handle the kernel made and never frees.
+        let error =
+            unsafe { grasp_conv_strided(x.as_ptr(), w.as_ptr(), bias.as_ptr(), kind, mats, &mut out) };
         result(error, out)
     }
 
@@ -335,6 +361,10 @@ mod native {
     }
 
     pub fn conv3x3(_: &Tensor, _: &Tensor, _: &Tensor, _: i64, _: usize) -> Result<Tensor, String> {
+        Err("built without the native kernels".into())
+    }
+
+    pub fn conv_strided(_: &Tensor, _: &Tensor, _: &Tensor, _: i64, _: usize) -> Result<Tensor, String> {
         Err("built without the native kernels".into())
     }
 

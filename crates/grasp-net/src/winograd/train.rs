@@ -33,24 +33,35 @@ pub(crate) fn conv3x3_train(
     bias: Option<&Tensor>,
     g: &ConvGeometry,
 ) -> Option<Tensor> {
-    // Only where a gradient is wanted: inference copies (detached weights) and evaluation under
-    // `no_grad` (checked by the kernel) keep `conv2d`, so they compute what they did.
-    let applies = native::BUILT
+    let geometry = g.stride == [1, 1] && g.padding == [1, 1] && g.dilation == [1, 1];
+    if !(trainable(x, weight) && geometry && weight.size()[2..] == [3, 3]) {
+        return None;
+    }
+    let mats = matrices()?;
+    let mut empty = None;
+    let bias = bias_or_empty(bias, &mut empty);
+    let path = Path::of(&weight.size());
+    native::conv3x3(x, weight, bias, path as i64, mats).ok()
+}
+
+/// Whether a training-graph conv of `x` with `weight` takes our autograd functions: a gradient
+/// wanted (inference copies' detached weights and evaluation under `no_grad`, checked by the
+/// kernels, keep libtorch's convs, so they compute what they did), 4-D f32 on the CPU, not under the JIT tracer, the kernels built and [`CONV_GRAD_ENV`] not `direct`. The
+/// caller checks the geometry.
+pub(super) fn trainable(x: &Tensor, weight: &Tensor) -> bool {
+    native::BUILT
         && weight.requires_grad()
-        && g.stride == [1, 1]
-        && g.padding == [1, 1]
-        && g.dilation == [1, 1]
         && weight.dim() == 4
-        && weight.size()[2..] == [3, 3]
         && x.dim() == 4
         && [x.kind(), weight.kind()] == [Kind::Float; 2]
         && x.device() == Device::Cpu
         && weight.device() == Device::Cpu
         && !crate::deform::tracing()
-        && winograd_grads_enabled();
-    if !applies {
-        return None;
-    }
+        && winograd_grads_enabled()
+}
+
+/// The kernels' copy of the F(4,3) matrices, made once per process; `None` if they rejected it.
+pub(super) fn matrices() -> Option<usize> {
     static MATRICES: OnceLock<usize> = OnceLock::new();
     let mats = *MATRICES.get_or_init(|| {
         let (at, g) = F4.at_g();
@@ -58,16 +69,15 @@ pub(crate) fn conv3x3_train(
         let (Ok(bt), Ok(at)) = (floats(&Tensor::from_slice(F4.bt)), floats(&at)) else { return 0 };
         native::conv3x3_matrices(F4.m, &bt, &at, &g.kron(&g).to_kind(Kind::Float).contiguous())
     });
-    let empty;
-    let bias = match bias {
+    (mats != 0).then_some(mats)
+}
+
+/// `bias`, or an empty tensor (the kernels' "no bias") kept in `slot`.
+pub(super) fn bias_or_empty<'a>(bias: Option<&'a Tensor>, slot: &'a mut Option<Tensor>) -> &'a Tensor {
+    match bias {
         Some(b) => b,
-        None => {
-            empty = Tensor::empty([0], (Kind::Float, Device::Cpu));
-            &empty
-        }
-    };
-    let path = Path::of(&weight.size());
-    (mats != 0).then(|| native::conv3x3(x, weight, bias, path as i64, mats).ok()).flatten()
+        None => slot.insert(Tensor::empty([0], (Kind::Float, Device::Cpu))),
+    }
 }
 
 /// How a training 3x3 runs its forward and input gradient (`csrc/winograd_train.cpp`'s `Path`, the
