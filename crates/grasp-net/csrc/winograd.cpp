@@ -22,6 +22,7 @@
 #endif
 
 #include <algorithm>
+#include <atomic>
 #include <exception>
 #include <vector>
 
@@ -51,19 +52,11 @@ struct Sparse {
   }
 };
 
-// out[0..CB) = sum over row r's nonzeros j of value * in[j][0..CB), each `in[j]` CB floats. CB a
-// compile-time width, so the sum stays in vector registers: one store per output row instead of
-// a load and a store per multiply-add. STREAM: stored past the caches (`out` 16-byte aligned, CB
-// a multiple of 4), for V, written once and read back by the GEMM long after, where caching it
+// Stores CB floats of `acc` at `out`; STREAM: past the caches (`out` 16-byte aligned, CB a
+// multiple of 4), for V, written once and read back by the GEMM long after, where caching it
 // would only evict the input.
 template <int CB, bool STREAM>
-GRASP_INLINE inline void combine(const Sparse& s, int64_t r, const float* const* in, float* out) {
-  float acc[CB] = {};
-  for (int64_t l = 0; l < s.count[r]; ++l) {
-    const float f = s.value[r][l];
-    const float* src = in[s.col[r][l]];
-    for (int kk = 0; kk < CB; ++kk) acc[kk] += f * src[kk];
-  }
+GRASP_INLINE inline void store(float* out, const float* acc) {
 #if GRASP_STREAM_STORES
   if constexpr (STREAM && CB % 4 == 0) {
     for (int kk = 0; kk < CB; kk += 4) _mm_stream_ps(out + kk, _mm_loadu_ps(acc + kk));
@@ -73,26 +66,149 @@ GRASP_INLINE inline void combine(const Sparse& s, int64_t r, const float* const*
   for (int kk = 0; kk < CB; ++kk) out[kk] = acc[kk];
 }
 
+// out[0..CB) = sum over row r's nonzeros j of value * in[j][0..CB), each `in[j]` CB floats. CB a
+// compile-time width, so the sum stays in vector registers: one store per output row instead of
+// a load and a store per multiply-add.
+template <int CB, bool STREAM>
+GRASP_INLINE inline void combine(const Sparse& s, int64_t r, const float* const* in, float* out) {
+  float acc[CB] = {};
+  for (int64_t l = 0; l < s.count[r]; ++l) {
+    const float f = s.value[r][l];
+    const float* src = in[s.col[r][l]];
+    for (int kk = 0; kk < CB; ++kk) acc[kk] += f * src[kk];
+  }
+  store<CB, STREAM>(out, acc);
+}
+
+// The transforms written out: F(4,3)'s B^T (6 x 6, the input's) and A (6 x 4, the output
+// gradient's), their rows' common terms shared and every loop unrolled at compile time. Through
+// Sparse the same sums ran at about a tenth of the FMA peak and 40 % of the copy bandwidth: each
+// multiply-add waited on a nonzero's column index and pointer (docs/speed.md, stop 27).
+enum class Fixed { None, F4Input, F4Grad };
+
+constexpr float F4_BT[36] = {4, 0, -5, 0, 1, 0, 0, -4, -4, 1, 1, 0, 0, 4, -4, -1, 1, 0,
+                             0, -2, -1, 2, 1, 0, 0, 2, -1, -2, 1, 0, 0, 4, 0, -5, 0, 1};
+constexpr float F4_A[24] = {1, 0, 0, 0, 1, 1, 1, 1, 1, -1, 1, -1, 1, 2, 4, 8, 1, -2, 4, -8, 0, 0, 0, 1};
+
+// Set by grasp_winograd_generic (tests and races): every matrix through Sparse.
+std::atomic<bool> generic_only{false};
+
+Fixed fixed_of(const float* m, int64_t rows, int64_t cols) {
+  if (generic_only.load(std::memory_order_relaxed) || rows != 6) return Fixed::None;
+  if (cols == 6 && std::equal(m, m + 36, F4_BT)) return Fixed::F4Input;
+  if (cols == 4 && std::equal(m, m + 24, F4_A)) return Fixed::F4Grad;
+  return Fixed::None;
+}
+
+// out[r][0..CB) = (M in)[r] for every row r of the transform (`a` rows): a Fixed one's formulas,
+// or Sparse's.
+template <Fixed F, int CB, bool STREAM>
+GRASP_INLINE inline void rows(const Sparse& s, int64_t a, const float* const* in, float* const* out) {
+  if constexpr (F == Fixed::None) {
+    for (int64_t r = 0; r < a; ++r) combine<CB, STREAM>(s, r, in, out[r]);
+  } else {
+    float r[6][CB];
+    for (int k = 0; k < CB; ++k) {
+      if constexpr (F == Fixed::F4Input) {
+        const float d0 = in[0][k], d1 = in[1][k], d2 = in[2][k], d3 = in[3][k], d4 = in[4][k], d5 = in[5][k];
+        const float p = d4 - 4.0f * d2, q = d3 - 4.0f * d1, u = d4 - d2, w = 2.0f * (d3 - d1);
+        r[0][k] = 4.0f * d0 - 5.0f * d2 + d4;
+        r[1][k] = p + q;
+        r[2][k] = p - q;
+        r[3][k] = u + w;
+        r[4][k] = u - w;
+        r[5][k] = 4.0f * d1 - 5.0f * d3 + d5;
+      } else {
+        const float d0 = in[0][k], d1 = in[1][k], d2 = in[2][k], d3 = in[3][k];
+        const float e = d0 + d2, o = d1 + d3, e4 = d0 + 4.0f * d2, o8 = 2.0f * d1 + 8.0f * d3;
+        r[0][k] = d0;
+        r[1][k] = e + o;
+        r[2][k] = e - o;
+        r[3][k] = e4 + o8;
+        r[4][k] = e4 - o8;
+        r[5][k] = d3;
+      }
+    }
+    for (int i = 0; i < 6; ++i) store<CB, STREAM>(out[i], r[i]);
+  }
+}
+
 // One tile's transform, channels [k0, k0 + CB): rows first (buf[xi, j] = sum_i B^T[xi, i]
 // d[i, j]), then columns, straight into the GEMM's row of tap (xi, nu).
-template <int CB, bool STREAM>
+template <Fixed F, int CB, bool STREAM>
 GRASP_INLINE inline void tile_block(const Tiles& t, int64_t win, const Sparse& b, const float* const* src,
                                     int64_t k0, float* buf, float* out, int64_t tap_stride) {
   const int64_t a = t.a;
   const float* in[8];
+  float* o[8];
   for (int64_t j = 0; j < win; ++j) {
     for (int64_t i = 0; i < win; ++i) in[i] = src[i * win + j] + k0;
-    for (int64_t xi = 0; xi < a; ++xi) combine<CB, false>(b, xi, in, buf + (xi * win + j) * CB);
+    for (int64_t xi = 0; xi < a; ++xi) o[xi] = buf + (xi * win + j) * CB;
+    rows<F, CB, false>(b, a, in, o);
   }
   for (int64_t xi = 0; xi < a; ++xi) {
     for (int64_t j = 0; j < win; ++j) in[j] = buf + (xi * win + j) * CB;
-    for (int64_t nu = 0; nu < a; ++nu) {
-      float* o = out + (xi * a + nu) * tap_stride + k0;
-      if (STREAM && t.c % 4 == 0) {
-        combine<CB, true>(b, nu, in, o);
-      } else {
-        combine<CB, false>(b, nu, in, o);
-      }
+    for (int64_t nu = 0; nu < a; ++nu) o[nu] = out + (xi * a + nu) * tap_stride + k0;
+    if (STREAM && t.c % 4 == 0) {
+      rows<F, CB, true>(b, a, in, o);
+    } else {
+      rows<F, CB, false>(b, a, in, o);
+    }
+  }
+}
+
+// Every channel of one tile: 16, then 8, then 1 at a time.
+template <Fixed F>
+GRASP_INLINE inline void tile_channels(const Tiles& t, int64_t win, const Sparse& b, const float* const* src,
+                                       float* buf, float* out, int64_t ts, bool stream) {
+  const int64_t c = t.c;
+  int64_t k = 0;
+  if (stream) {
+    for (; k + 16 <= c; k += 16) tile_block<F, 16, true>(t, win, b, src, k, buf, out, ts);
+    for (; k + 8 <= c; k += 8) tile_block<F, 8, true>(t, win, b, src, k, buf, out, ts);
+  } else {
+    for (; k + 16 <= c; k += 16) tile_block<F, 16, false>(t, win, b, src, k, buf, out, ts);
+    for (; k + 8 <= c; k += 8) tile_block<F, 8, false>(t, win, b, src, k, buf, out, ts);
+  }
+  for (; k < c; ++k) tile_block<F, 1, false>(t, win, b, src, k, buf, out, ts);
+}
+
+// F(4,3)'s A^T (4 x 6) written out, as the input side's (Fixed): out[j] = (A^T in)[j].
+constexpr float F4_AT[24] = {1, 1, 1, 1, 1, 0, 0, 1, -1, 2, -2, 0, 0, 1, 1, 4, 4, 0, 0, 1, -1, 8, -8, 1};
+
+template <int CB>
+GRASP_INLINE inline void at_rows(const float* const* in, float (*out)[CB]) {
+  for (int k = 0; k < CB; ++k) {
+    const float m0 = in[0][k], m1 = in[1][k], m2 = in[2][k], m3 = in[3][k], m4 = in[4][k], m5 = in[5][k];
+    const float s = m1 + m2, d = m1 - m2, s2 = m3 + m4, d2 = m3 - m4;
+    out[0][k] = m0 + s + s2;
+    out[1][k] = d + 2.0f * d2;
+    out[2][k] = s + 4.0f * s2;
+    out[3][k] = d + 8.0f * d2 + m5;
+  }
+}
+
+// Channels [k0, k0 + CB) of one F(4,3) output tile (rows r*4.., columns q*4.. of image `img`):
+// y = A^T M A + bias from the tile's products `tile` (taps `tap_stride` floats apart), the pixels
+// inside the image written into the channels-last `y` ([n, h, w, k] in memory).
+template <int CB>
+GRASP_INLINE inline void f4_output_block(const Tiles& t, int64_t k, const float* tile, int64_t tap_stride,
+                                         const float* bias, float* y, int64_t img, int64_t r, int64_t q, int64_t k0) {
+  float rows[4][6][CB];  // [i][nu] = sum_xi A^T[i, xi] M[xi, nu]
+  const float* in[6];
+  for (int nu = 0; nu < 6; ++nu) {
+    for (int xi = 0; xi < 6; ++xi) in[xi] = tile + (xi * 6 + nu) * tap_stride + k0;
+    float o[4][CB];
+    at_rows<CB>(in, o);
+    for (int i = 0; i < 4; ++i) std::copy(o[i], o[i] + CB, rows[i][nu]);
+  }
+  for (int64_t i = 0; i < 4 && r * 4 + i < t.h; ++i) {
+    for (int nu = 0; nu < 6; ++nu) in[nu] = rows[i][nu];
+    float o[4][CB];
+    at_rows<CB>(in, o);
+    for (int64_t j = 0; j < 4 && q * 4 + j < t.w; ++j) {
+      float* dst = y + ((img * t.h + r * 4 + i) * t.w + q * 4 + j) * k + k0;
+      for (int kk = 0; kk < CB; ++kk) dst[kk] = o[j][kk] + bias[k0 + kk];
     }
   }
 }
@@ -115,6 +231,7 @@ GRASP_CLONES void input_tiles(const Tiles& t, int64_t win, const float* x, const
                               int64_t tile_stride, int64_t tap_stride, bool stream) {
   const int64_t c = t.c;
   const Sparse b(bt, t.a, win);
+  const Fixed fixed = fixed_of(bt, t.a, win);
   std::vector<const float*> src(win * win);
   for (int64_t p = begin; p < end; ++p) {
     const int64_t img = p / t.per_image(), r = (p / t.cols) % t.rows, q = p % t.cols;
@@ -129,15 +246,17 @@ GRASP_CLONES void input_tiles(const Tiles& t, int64_t win, const float* x, const
     // Tile-major: a tile's a*a rows are one contiguous block, so the writes are one stream.
     float* out = v + (p - base) * (tile_stride < 0 ? t.a * t.a * c : tile_stride);
     const int64_t ts = tap_stride < 0 ? c : tap_stride;
-    int64_t k = 0;
-    if (stream) {
-      for (; k + 16 <= c; k += 16) tile_block<16, true>(t, win, b, src.data(), k, buf, out, ts);
-      for (; k + 8 <= c; k += 8) tile_block<8, true>(t, win, b, src.data(), k, buf, out, ts);
-    } else {
-      for (; k + 16 <= c; k += 16) tile_block<16, false>(t, win, b, src.data(), k, buf, out, ts);
-      for (; k + 8 <= c; k += 8) tile_block<8, false>(t, win, b, src.data(), k, buf, out, ts);
+    switch (fixed) {
+      case Fixed::F4Input:
+        tile_channels<Fixed::F4Input>(t, win, b, src.data(), buf, out, ts, stream);
+        break;
+      case Fixed::F4Grad:
+        tile_channels<Fixed::F4Grad>(t, win, b, src.data(), buf, out, ts, stream);
+        break;
+      case Fixed::None:
+        tile_channels<Fixed::None>(t, win, b, src.data(), buf, out, ts, stream);
+        break;
     }
-    for (; k < c; ++k) tile_block<1, false>(t, win, b, src.data(), k, buf, out, ts);
   }
 #if GRASP_STREAM_STORES
   _mm_sfence();  // the streamed rows are visible before the GEMM reads them
@@ -169,6 +288,17 @@ GRASP_CLONES void output_tiles(const Tiles& t, int64_t k, int64_t tiles_h, int64
                                int64_t tap_stride, int64_t tile_stride, const float* at, const float* bias, float* y,
                                float* buf, int64_t begin, int64_t end, int64_t base) {
   const int64_t a = t.a, m = t.m;
+  if (a == 6 && std::equal(at, at + 24, F4_AT) && !generic_only.load(std::memory_order_relaxed)) {
+    for (int64_t v = begin; v < end; ++v) {
+      const int64_t img = v / (tiles_h * tiles_w), r = (v / tiles_w) % tiles_h, q = v % tiles_w;
+      const float* tile = prod + (img * t.per_image() + r * t.cols + q - base) * tile_stride;
+      int64_t k0 = 0;
+      for (; k0 + 16 <= k; k0 += 16) f4_output_block<16>(t, k, tile, tap_stride, bias, y, img, r, q, k0);
+      for (; k0 + 8 <= k; k0 += 8) f4_output_block<8>(t, k, tile, tap_stride, bias, y, img, r, q, k0);
+      for (; k0 < k; ++k0) f4_output_block<1>(t, k, tile, tap_stride, bias, y, img, r, q, k0);
+    }
+    return;
+  }
   for (int64_t v = begin; v < end; ++v) {
     const int64_t img = v / (tiles_h * tiles_w), r = (v / tiles_w) % tiles_h, q = v % tiles_w;
     const int64_t p = img * t.per_image() + r * t.cols + q;
@@ -260,6 +390,10 @@ char* grasp_winograd_input(const at::Tensor* x, const int64_t* geom, const float
 // The channels-last [n, K, h, w] output of the products `prod` ([a*a, n*rows*cols, K], f32, K
 // contiguous: tap-major as bmm makes it, or tile-major as winograd_conv does) plus `bias` ([K]). `geom`: m, pad, rows, cols, n, h, w; `at`: A^T, m * (m + 2)
 // floats.
+// Every transform through the general sparse form (`generic`), or F(4,3)'s written out where a
+// transform is one of them (the default): for tests and races of the two.
+void grasp_winograd_generic(bool generic) { generic_only.store(generic, std::memory_order_relaxed); }
+
 char* grasp_winograd_output(const at::Tensor* prod, const at::Tensor* bias, const int64_t* geom,
                             const float* at, at::Tensor** out) {
   GRASP_TRY_RETURN_ERROR("winograd output", { *out = new at::Tensor(output_transform(*prod, *bias, geom, at)); })

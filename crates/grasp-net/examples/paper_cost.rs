@@ -4,7 +4,9 @@
 //! GR-ConvNet's; `paper_tensor_ops` is the paper net with the deformable conv sampled by tensor
 //! ops instead of the fused kernel (`deform::with_sampler`), `paper_unblocked` the paper net with
 //! its narrow 3x3s on oneDNN instead of the blocked Winograd path (`winograd::without_blocked`),
-//! `paper_unstrided` with its stride-2 convs' weight gradients oneDNN's (`winograd::without_strided`).
+//! `paper_unstrided` with its stride-2 convs' weight gradients oneDNN's (`winograd::without_strided`),
+//! `paper_generic` with the Winograd transforms in their general sparse form
+//! (`winograd::with_generic_transforms`).
 //! Prints one JSON line per variant.
 //!
 //! KIND `bf16` runs every net and its input in bf16 (the weights cast, as bf16 training's
@@ -39,6 +41,7 @@ fn main() {
         ("paper_tensor_ops", paper.clone()),
         ("paper_unblocked", paper.clone()),
         ("paper_unstrided", paper.clone()),
+        ("paper_generic", paper.clone()),
         ("paper_no_deform", NetConfig { deformable: false, ..paper.clone() }),
         ("paper_no_glff", NetConfig { glff: false, ..paper.clone() }),
         ("paper_one_scale", NetConfig { multi_scale: false, ..paper.clone() }),
@@ -80,6 +83,8 @@ fn main() {
                 grasp_net::winograd::without_blocked(|| step(net.as_ref()));
             } else if nets[i].0 == "paper_unstrided" {
                 grasp_net::winograd::without_strided(|| step(net.as_ref()));
+            } else if nets[i].0 == "paper_generic" {
+                grasp_net::winograd::with_generic_transforms(|| step(net.as_ref()));
             } else {
                 step(net.as_ref());
             }

@@ -32,6 +32,17 @@ pub use train::without_blocked;
 pub use train::{training_weight_grads, CONV_GRAD_ENV};
 
 /// How the Winograd transforms run in this build, in words (`grasp doctor`).
+/// Runs `f` with every Winograd transform through the kernels' general sparse form instead of
+/// F(4,3)'s written out (`csrc/winograd.cpp`): for racing the two pass by pass in one process
+/// (`examples/paper_cost.rs`). The switch is the process's, not the thread's: the kernels run on
+/// libtorch's worker threads.
+pub fn with_generic_transforms<R>(f: impl FnOnce() -> R) -> R {
+    native::set_generic(true);
+    let out = f();
+    native::set_generic(false);
+    out
+}
+
 pub fn cpu_transforms() -> &'static str {
     if native::BUILT {
         "fused kernels (csrc/winograd.cpp)"
@@ -279,6 +290,7 @@ mod native {
             mats: usize,
             out: *mut *mut C_tensor,
         ) -> *mut c_char;
+        fn grasp_winograd_generic(generic: bool);
         fn grasp_winograd_input(
             x: *const C_tensor,
             geom: *const i64,
@@ -326,6 +338,12 @@ mod native {
         result(error, out)
     }
 
+    /// Every transform through the kernels' general sparse form (`true`), or F(4,3)'s written out.
+    pub fn set_generic(generic: bool) {
+        // SAFETY: sets an atomic flag.
+        unsafe { grasp_winograd_generic(generic) }
+    }
+
     /// V `[a², tiles, C]`; `geom` is `[m, pad, rows, cols, ..]`, `bt` holds `(m + 2)²` floats.
     pub fn input(x: &Tensor, geom: &[i64; 7], bt: &[f32]) -> Result<Tensor, String> {
         let a = (geom[0] + 2) as usize;
@@ -367,6 +385,8 @@ mod native {
     pub fn conv_strided(_: &Tensor, _: &Tensor, _: &Tensor, _: i64, _: usize) -> Result<Tensor, String> {
         Err("built without the native kernels".into())
     }
+
+    pub fn set_generic(_: bool) {}
 
     pub fn input(_: &Tensor, _: &[i64; 7], _: &[f32]) -> Result<Tensor, String> {
         Err("built without the native kernels".into())

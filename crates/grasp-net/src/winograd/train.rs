@@ -208,4 +208,41 @@ mod tests {
             "1x1"
         );
     }
+
+    /// F(4,3)'s transforms written out (the kernels' default) against the general sparse form
+    /// (`native::set_generic`): the same forward and gradients but for rounding, on the blocked
+    /// and the wide path, channels by 16, 8 and 1.
+    #[test]
+    fn written_out_transforms_match_the_sparse_form() {
+        tch::manual_seed(9);
+        let opts = (Kind::Float, Device::Cpu);
+        let g = ConvGeometry::square(1, 1, 1);
+        for (cout, cin, n, h, w) in [(40, 57, 2, 11, 13), (128, 128, 1, 9, 6)] {
+            let weight = (Tensor::randn([cout, cin, 3, 3], opts) / 10.0).set_requires_grad(true);
+            let x = Tensor::randn([n, cin, h, w], opts).set_requires_grad(true);
+            let dy = Tensor::randn([n, cout, h, w], opts);
+            let run = |generic: bool| {
+                native::set_generic(generic);
+                let y = conv3x3_train(&x, &weight, None, &g);
+                let grads = y.as_ref().map(|y| {
+                    Tensor::run_backward(&[(y * &dy).sum(Kind::Float)], &[&x, &weight], false, false)
+                });
+                native::set_generic(false);
+                y.into_iter().chain(grads.into_iter().flatten()).collect::<Vec<_>>()
+            };
+            let (written, sparse) = (run(false), run(true));
+            assert_eq!(
+                written.len(),
+                if native::BUILT { 3 } else { 0 },
+                "taken wherever the kernels were built"
+            );
+            for (i, (a, b)) in written.iter().zip(&sparse).enumerate() {
+                // Both round F(4,3)'s cancelling sums (coefficients up to 5, 8 in the output
+                // transform), in other orders: a few 1e-6 apart, as each is from conv2d; a wrong
+                // coefficient is off by the output's whole scale.
+                let err = rel_error(a, b);
+                assert!(err < 2e-5, "{cout}x{cin}: output {i} differs by {err}");
+            }
+        }
+    }
 }
