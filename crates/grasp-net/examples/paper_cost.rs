@@ -6,7 +6,7 @@
 //! its narrow 3x3s on oneDNN instead of the blocked Winograd path (`winograd::without_blocked`),
 //! `paper_unstrided` with its stride-2 convs' weight gradients oneDNN's (`winograd::without_strided`),
 //! `paper_generic` with the Winograd transforms in their general sparse form
-//! (`winograd::with_generic_transforms`).
+//! (`winograd::with_generic_transforms`), `paper_stop26` with both (stop 26's code paths).
 //! Prints one JSON line per variant.
 //!
 //! KIND `bf16` runs every net and its input in bf16 (the weights cast, as bf16 training's
@@ -42,6 +42,8 @@ fn main() {
         ("paper_unblocked", paper.clone()),
         ("paper_unstrided", paper.clone()),
         ("paper_generic", paper.clone()),
+        ("paper_convgemm", paper.clone()),
+        ("paper_stop26", paper.clone()),
         ("paper_no_deform", NetConfig { deformable: false, ..paper.clone() }),
         ("paper_no_glff", NetConfig { glff: false, ..paper.clone() }),
         ("paper_one_scale", NetConfig { multi_scale: false, ..paper.clone() }),
@@ -83,8 +85,16 @@ fn main() {
                 grasp_net::winograd::without_blocked(|| step(net.as_ref()));
             } else if nets[i].0 == "paper_unstrided" {
                 grasp_net::winograd::without_strided(|| step(net.as_ref()));
+            } else if nets[i].0 == "paper_convgemm" {
+                std::env::set_var("GRASP_WIDE_GEMM", "conv");
+                step(net.as_ref());
+                std::env::remove_var("GRASP_WIDE_GEMM");
             } else if nets[i].0 == "paper_generic" {
                 grasp_net::winograd::with_generic_transforms(|| step(net.as_ref()));
+            } else if nets[i].0 == "paper_stop26" {
+                grasp_net::winograd::with_generic_transforms(|| {
+                    grasp_net::winograd::without_strided(|| step(net.as_ref()))
+                });
             } else {
                 step(net.as_ref());
             }
