@@ -42,7 +42,6 @@ fn main() {
         ("paper_unblocked", paper.clone()),
         ("paper_unstrided", paper.clone()),
         ("paper_generic", paper.clone()),
-        ("paper_convgemm", paper.clone()),
         ("paper_stop26", paper.clone()),
         ("paper_no_deform", NetConfig { deformable: false, ..paper.clone() }),
         ("paper_no_glff", NetConfig { glff: false, ..paper.clone() }),
@@ -85,10 +84,6 @@ fn main() {
                 grasp_net::winograd::without_blocked(|| step(net.as_ref()));
             } else if nets[i].0 == "paper_unstrided" {
                 grasp_net::winograd::without_strided(|| step(net.as_ref()));
-            } else if nets[i].0 == "paper_convgemm" {
-                std::env::set_var("GRASP_WIDE_GEMM", "conv");
-                step(net.as_ref());
-                std::env::remove_var("GRASP_WIDE_GEMM");
             } else if nets[i].0 == "paper_generic" {
                 grasp_net::winograd::with_generic_transforms(|| step(net.as_ref()));
             } else if nets[i].0 == "paper_stop26" {
