@@ -97,9 +97,10 @@ pub(crate) enum Path {
 
 impl Path {
     /// `Cin * Cout` from which a narrow conv takes the blocked path: at batch 8 on the paper net's
-    /// shapes it beat oneDNN from 64 -> 32 at 112 px up, and lost at 64 -> 16 and 32 -> 32 at 224
-    /// px (docs/speed.md, stop 26).
-    pub const BLOCKED_MIN_CIN_COUT: i64 = 2048;
+    /// shapes, with F(4,3)'s transforms written out, it beat oneDNN at 32 -> 32 (0.90) and 64 -> 16
+    /// (0.99) at 224 px, tied at 48 -> 16 and lost below (32 -> 16: 1.06, 16 -> 32: 1.17; 2048
+    /// with stop 26's sparse transforms; docs/speed.md, stop 27).
+    pub const BLOCKED_MIN_CIN_COUT: i64 = 1024;
 
     pub(crate) fn of(weight_kcij: &[i64]) -> Self {
         if Winograd::fits(weight_kcij, [1, 1], [1, 1], [1, 1]) {
