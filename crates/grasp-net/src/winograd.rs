@@ -31,7 +31,6 @@ pub(crate) use train::conv3x3_train;
 pub use train::without_blocked;
 pub use train::{training_weight_grads, CONV_GRAD_ENV};
 
-/// How the Winograd transforms run in this build, in words (`grasp doctor`).
 /// Runs `f` with every Winograd transform through the kernels' general sparse form instead of
 /// F(4,3)'s written out (`csrc/winograd.cpp`): for racing the two pass by pass in one process
 /// (`examples/paper_cost.rs`). The switch is the process's, not the thread's: the kernels run on
@@ -43,6 +42,7 @@ pub fn with_generic_transforms<R>(f: impl FnOnce() -> R) -> R {
     out
 }
 
+/// How the Winograd transforms run in this build, in words (`grasp doctor`).
 pub fn cpu_transforms() -> &'static str {
     if native::BUILT {
         "fused kernels (csrc/winograd.cpp)"

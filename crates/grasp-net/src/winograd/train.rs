@@ -46,8 +46,9 @@ pub(crate) fn conv3x3_train(
 
 /// Whether a training-graph conv of `x` with `weight` takes our autograd functions: a gradient
 /// wanted (inference copies' detached weights and evaluation under `no_grad`, checked by the
-/// kernels, keep libtorch's convs, so they compute what they did), 4-D f32 on the CPU, not under the JIT tracer, the kernels built and [`CONV_GRAD_ENV`] not `direct`. The
-/// caller checks the geometry.
+/// kernels, keep libtorch's convs, so they compute what they did), 4-D f32 on the CPU, not under
+/// the JIT tracer, the kernels built and [`CONV_GRAD_ENV`] not `direct`. The caller checks the
+/// geometry.
 pub(super) fn trainable(x: &Tensor, weight: &Tensor) -> bool {
     native::BUILT
         && weight.requires_grad()
