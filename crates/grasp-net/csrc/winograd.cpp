@@ -93,10 +93,17 @@ constexpr float F4_A[24] = {1, 0, 0, 0, 1, 1, 1, 1, 1, -1, 1, -1, 1, 2, 4, 8, 1,
 // Set by grasp_winograd_generic (tests and races): every matrix through Sparse.
 std::atomic<bool> generic_only{false};
 
+// Whether the matrix `m` handed in is the written-out `f` (and not switched off): the one test
+// every transform's choice goes through.
+template <size_t N>
+bool written_out(const float* m, const float (&f)[N]) {
+  return !generic_only.load(std::memory_order_relaxed) && std::equal(m, m + N, f);
+}
+
 Fixed fixed_of(const float* m, int64_t rows, int64_t cols) {
-  if (generic_only.load(std::memory_order_relaxed) || rows != 6) return Fixed::None;
-  if (cols == 6 && std::equal(m, m + 36, F4_BT)) return Fixed::F4Input;
-  if (cols == 4 && std::equal(m, m + 24, F4_A)) return Fixed::F4Grad;
+  if (rows != 6) return Fixed::None;
+  if (cols == 6 && written_out(m, F4_BT)) return Fixed::F4Input;
+  if (cols == 4 && written_out(m, F4_A)) return Fixed::F4Grad;
   return Fixed::None;
 }
 
@@ -288,7 +295,7 @@ GRASP_CLONES void output_tiles(const Tiles& t, int64_t k, int64_t tiles_h, int64
                                int64_t tap_stride, int64_t tile_stride, const float* at, const float* bias, float* y,
                                float* buf, int64_t begin, int64_t end, int64_t base) {
   const int64_t a = t.a, m = t.m;
-  if (a == 6 && std::equal(at, at + 24, F4_AT) && !generic_only.load(std::memory_order_relaxed)) {
+  if (a == 6 && written_out(at, F4_AT)) {
     for (int64_t v = begin; v < end; ++v) {
       const int64_t img = v / (tiles_h * tiles_w), r = (v / tiles_w) % tiles_h, q = v % tiles_w;
       const float* tile = prod + (img * t.per_image() + r * t.cols + q - base) * tile_stride;
@@ -344,6 +351,10 @@ void check_f32_cpu(const at::Tensor& t, const char* what) {
               " must be f32 on the CPU, got ", t.scalar_type(), " on ", t.device());
 }
 
+// Every transform through the general sparse form (`generic`), or F(4,3)'s written out where a
+// transform is one of them (the default): for tests and races of the two.
+void grasp_winograd_generic(bool generic) { generic_only.store(generic, std::memory_order_relaxed); }
+
 // The channels-last [n, K, h, w] output of the products `prod` ([a*a, n*rows*cols, K], f32, K
 // contiguous: tap-major as bmm makes it, or tile-major as winograd_conv does) plus `bias` ([K]). `geom`: m, pad, rows, cols, n, h, w; `at`: A^T, m * (m + 2)
 // floats.
@@ -387,13 +398,13 @@ char* grasp_winograd_input(const at::Tensor* x, const int64_t* geom, const float
   })
 }
 
-// The channels-last [n, K, h, w] output of the products `prod` ([a*a, n*rows*cols, K], f32, K
-// contiguous: tap-major as bmm makes it, or tile-major as winograd_conv does) plus `bias` ([K]). `geom`: m, pad, rows, cols, n, h, w; `at`: A^T, m * (m + 2)
-// floats.
 // Every transform through the general sparse form (`generic`), or F(4,3)'s written out where a
 // transform is one of them (the default): for tests and races of the two.
 void grasp_winograd_generic(bool generic) { generic_only.store(generic, std::memory_order_relaxed); }
 
+// The channels-last [n, K, h, w] output of the products `prod` ([a*a, n*rows*cols, K], f32, K
+// contiguous: tap-major as bmm makes it, or tile-major as winograd_conv does) plus `bias` ([K]). `geom`: m, pad, rows, cols, n, h, w; `at`: A^T, m * (m + 2)
+// floats.
 char* grasp_winograd_output(const at::Tensor* prod, const at::Tensor* bias, const int64_t* geom,
                             const float* at, at::Tensor** out) {
   GRASP_TRY_RETURN_ERROR("winograd output", { *out = new at::Tensor(output_transform(*prod, *bias, geom, at)); })

@@ -247,9 +247,9 @@ at::Tensor strided_weight_grad(Strided kind, const at::Tensor& x, const at::Tens
   const bool up = kind == Strided::Up;
   const int64_t taps = w.size(2);
   const PhaseTaps& pt = up ? UP4 : taps == 3 ? DOWN3 : DOWN4;
-  // The half-resolution side's size: each phase of the other side is padded (or is) that size.
   const at::Tensor xc = x.contiguous(at::MemoryFormat::ChannelsLast);
   const at::Tensor gc = gy.contiguous(at::MemoryFormat::ChannelsLast);
+  // The half-resolution side's size: each phase of the other side is padded (or is) that size.
   const int64_t h = (up ? x : gy).size(2), wd = (up ? x : gy).size(3);
   at::Tensor grads[2][2];
   for (int64_t p = 0; p < 2; ++p) {

@@ -71,6 +71,7 @@ mod paper;
 pub mod peak;
 mod precision;
 pub mod profile;
+mod scoped;
 pub mod winograd;
 
 pub use config::{AngleHead, ModelKind, NetConfig};

@@ -63,10 +63,7 @@ std::thread_local! {
 /// racing whole networks with and without the kernel pass by pass in one process
 /// (`examples/paper_cost.rs`). A backward pass runs what its forward recorded.
 pub fn with_sampler<R>(sampler: Sampler, f: impl FnOnce() -> R) -> R {
-    let before = FORCED.with(|c| c.replace(Some(sampler)));
-    let out = f();
-    FORCED.with(|c| c.set(before));
-    out
+    crate::scoped::with_set(&FORCED, Some(sampler), f)
 }
 
 /// What [`Sampler::Auto`] means on this thread just now ([`with_sampler`]).

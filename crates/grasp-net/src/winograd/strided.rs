@@ -70,10 +70,7 @@ thread_local! {
 /// Runs `f` with this thread's stride-2 training convs on libtorch's autograd (oneDNN's weight
 /// gradients): for racing the two pass by pass in one process (`examples/paper_cost.rs`).
 pub fn without_strided<R>(f: impl FnOnce() -> R) -> R {
-    let before = UNSTRIDED.with(|c| c.replace(true));
-    let out = f();
-    UNSTRIDED.with(|c| c.set(before));
-    out
+    crate::scoped::with_set(&UNSTRIDED, true, f)
 }
 
 #[cfg(test)]

@@ -123,10 +123,7 @@ thread_local! {
 /// [`Path::Blocked`]: for racing the two pass by pass in one process (`examples/paper_cost.rs`).
 /// A backward pass runs what its forward recorded.
 pub fn without_blocked<R>(f: impl FnOnce() -> R) -> R {
-    let before = UNBLOCKED.with(|c| c.replace(true));
-    let out = f();
-    UNBLOCKED.with(|c| c.set(before));
-    out
+    crate::scoped::with_set(&UNBLOCKED, true, f)
 }
 
 /// How the training graph's 3x3s take their weight gradients on the CPU in fp32, in words
