@@ -5,7 +5,8 @@
 //! matrix's until it moved to 480), so that its 224 px runs stay valid; otherwise its runs are the
 //! main matrix's synthetic ones at another size.
 use crate::matrix::{
-    base_config, synthetic_data, Budget, RunResult, RunSpec, Variant, LABEL_STUDY_SYNTH_TRAIN,
+    base_config, synthetic_data, Budget, RunResult, RunSpec, Variant, LABEL_STUDY_EPOCHS,
+    LABEL_STUDY_SYNTH_TRAIN,
 };
 use crate::report::pct;
 use crate::stats::{self, compare, Decoder, Verdict};
@@ -23,6 +24,7 @@ pub fn study_base(budget: Budget, work: &Path) -> TrainConfig {
     if budget == Budget::Quick {
         synthetic_data(&mut c.experiment.data, LABEL_STUDY_SYNTH_TRAIN, work);
         // The study keeps stop 18's schedule (its 224 px runs took 75 minutes; not retrained).
+        c.experiment.schedule.epochs = LABEL_STUDY_EPOCHS;
         c.experiment.schedule.stop_min_epochs = None;
     }
     c
@@ -148,10 +150,12 @@ mod tests {
             assert_eq!(crate::fingerprint(&same), crate::fingerprint(&base));
             assert_eq!(r.config.experiment.data.synth.count, LABEL_STUDY_SYNTH_TRAIN + 200);
         }
-        // And the study's from the main matrix's by the number of scenes and the patience's
-        // minimum only.
+        // And the study's from the main matrix's by the number of scenes and the schedule's
+        // length (stop 18's 12 epochs, patience from the start) only.
+        assert_eq!(base.experiment.schedule.epochs, 12);
         let mut same = base.clone();
         same.experiment.data = main.experiment.data.clone();
+        same.experiment.schedule.epochs = main.experiment.schedule.epochs;
         same.experiment.schedule.stop_min_epochs = main.experiment.schedule.stop_min_epochs;
         same.experiment.crop.size_px = main.experiment.crop.size_px;
         assert_eq!(crate::fingerprint(&same), crate::fingerprint(&main));

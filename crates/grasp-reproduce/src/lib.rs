@@ -14,6 +14,7 @@
 //! let readme = reproduce(&req, &mut |p| eprintln!("{p:?}")).unwrap();
 //! println!("report: {}", readme.display());
 //! ```
+mod bank;
 mod claims;
 pub mod label_study;
 mod matrix;
@@ -22,6 +23,7 @@ mod report;
 mod run;
 mod stats;
 
+pub use bank::Bank;
 pub use matrix::{base_config, fingerprint, runs, Budget, CurvePoint, RunResult, RunSpec, Variant, DATASETS};
 pub use paper::{PaperFigure, PAPER_FIGURES};
 pub use report::{write as write_report, Context};
@@ -47,6 +49,8 @@ pub enum ReproduceError {
     Io { action: &'static str, path: PathBuf, source: std::io::Error },
     #[error("cannot serialise {}: {source}", path.display())]
     Json { path: PathBuf, source: serde_json::Error },
+    #[error("the bank of finished runs {} is not a JSON list of run results: {source}", path.display())]
+    Bank { path: PathBuf, source: serde_json::Error },
     /// Boxed: a training error is large, and this enum is the `Err` of every call.
     #[error("{what} {}: {source}", path.display())]
     Train { what: &'static str, path: PathBuf, source: Box<grasp_train::TrainError> },

@@ -23,6 +23,15 @@ impl Budget {
             Budget::Full => "full",
         }
     }
+
+    /// The budget in words, for the report (from the constants that set it).
+    pub fn describe(self) -> String {
+        let val = (QUICK_SYNTH_TRAIN as f64 * SYNTH_VAL_FRACTION).round();
+        match self {
+            Budget::Quick => format!("quick: a reduced schedule for a 2-core CPU ({QUICK_SIZE} px inputs; synthetic runs train at most {QUICK_SYNTH_EPOCHS} epochs and end once the success on their {val} validation scenes has not improved for {QUICK_STOP_PATIENCE}, from epoch {QUICK_STOP_MIN_EPOCHS} on; the real samples' runs {QUICK_REAL_EPOCHS} epochs, their 2-3 validation images being too few to judge; bf16 mixed precision where the CPU computes it natively; the angle as cos/sin maps): far from the paper's 60 epochs at 224 px; the `full` budget is the paper's schedule, for a GPU"),
+            Budget::Full => format!("full: the paper's schedule (224 px, at most 60 epochs, ending after {FULL_STOP_PATIENCE} without a better validation loss, Adam 1e-3, batch 8, the paper's K angle classes)"),
+        }
+    }
 }
 
 impl std::str::FromStr for Budget {
@@ -107,8 +116,14 @@ impl Variant {
 /// too, but set here on its own, as the scene count is: a preset change must not retrain the
 /// matrix.
 pub const QUICK_SIZE: usize = 112;
-/// The quick budget's cap; runs end sooner once converged ([`QUICK_STOP_PATIENCE`]).
-pub const QUICK_EPOCHS: usize = 12;
+/// The quick budget's cap on the synthetic scenes; runs end sooner once converged
+/// ([`QUICK_STOP_PATIENCE`]). 12 until stop 27: at 12 the weak variants were still learning (no
+/// GLFF 58.0 %, 2-D Gaussian labels 70.5 % on the 200 test scenes, their curves rising at the
+/// cap), and twice the epochs had bought them 10-25 points at 480 scenes (docs/training.md, "More
+/// steps"; issue 18 asks for runs that converged).
+pub const QUICK_SYNTH_EPOCHS: usize = 24;
+/// The label study's cap (stop 18's schedule, kept so that its 224 px runs are not retrained).
+pub const LABEL_STUDY_EPOCHS: usize = 12;
 /// Patience 3 on 24 validation scenes stopped runs at epoch 6-9 on noise (one scene is 4
 /// points): 4 epochs on 48.
 pub const QUICK_STOP_PATIENCE: usize = 4;
@@ -123,14 +138,17 @@ const FULL_STOP_PATIENCE: usize = 10;
 /// net 78.8 -> 81.5 % with 960 (docs/training.md, "More steps").
 pub const QUICK_SYNTH_TRAIN: usize = 960;
 /// Patience ends a quick synthetic run no sooner than this: the cosine schedule decays over
-/// [`QUICK_EPOCHS`], so runs stopped at epoch 8-9 stopped with the rate still high (gauss2d
-/// seed 2 at 24.5 %, no DCN seed 2 at 56 % in stop 18's matrix). At 9 of 12 it is down to 15 %.
-pub const QUICK_STOP_MIN_EPOCHS: usize = 9;
+/// [`QUICK_SYNTH_EPOCHS`], so runs stopped at epoch 8-9 of 12 stopped with the rate still high
+/// (gauss2d seed 2 at 24.5 %, no DCN seed 2 at 56 % in stop 18's matrix). At three quarters of the
+/// cap (9 of 12 until stop 27, 18 of 24 since) it is down to 15 %.
+pub const QUICK_STOP_MIN_EPOCHS: usize = 18;
 /// The label study's training scenes at every size (the matrix's until stop 18), so that its
 /// 224 px runs, 75 minutes on 2 cores, stay comparable across sizes and are not retrained.
 pub const LABEL_STUDY_SYNTH_TRAIN: usize = 240;
 /// Scenes held apart for the test: at least 200, so that one scene is half a point (issue 18).
 pub const SYNTH_TEST_SCENES: usize = 200;
+/// The share of the synthetic training scenes that validates (epoch choice and patience).
+const SYNTH_VAL_FRACTION: f64 = 0.2;
 const QUICK_EXTRA_SYNTH: usize = 144;
 
 pub const DATASETS: [DatasetKind; 3] = [DatasetKind::Synthetic, DatasetKind::Cornell, DatasetKind::Jacquard];
@@ -163,6 +181,10 @@ pub struct RunResult {
     /// The label study's input size ([`RunSpec::size_px`]); absent for the main matrix.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub size_px: Option<usize>,
+    /// The CPU of the machine that trained it (its device is in the fingerprint); absent for
+    /// runs made before stop 28, which did not record it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub machine: Option<String>,
     pub train_wall_s: f64,
     /// Epochs trained (fewer than the cap when the run converged first).
     pub epochs: usize,
@@ -207,14 +229,14 @@ pub fn base_config(
         }
         Budget::Quick => {
             let mut c = TrainConfig::quick(dataset);
-            // 63 runs in about two hours on 2 quiet cores: 112 px inputs (the 224 px window
-            // resampled), the paper's width, at most 12 epochs. The angle as cos/sin maps (the quick
+            // 112 px inputs (the 224 px window resampled), the paper's width, a cap of
+            // QUICK_SYNTH_EPOCHS on the synthetic scenes. The angle as cos/sin maps (the quick
             // preset's): with the paper's K classes no variant learned how to turn at this budget
             // (32-44 % on synthetic scenes; docs/training.md, "The angle head").
             c.runtime.precision = grasp_net::PrecisionChoice::Auto.resolve(tch::Device::Cpu).precision;
             let e = &mut c.experiment;
             e.crop.size_px = QUICK_SIZE;
-            e.schedule.epochs = QUICK_EPOCHS;
+            e.schedule.epochs = QUICK_SYNTH_EPOCHS;
             e.schedule.stop_patience = Some(QUICK_STOP_PATIENCE);
             e.schedule.lr_patience = 2;
             // The real samples' runs keep the count they were trained with (it is part of their
@@ -268,7 +290,7 @@ pub fn synthetic_data(d: &mut DataConfig, train_scenes: usize, work: &Path) {
     d.synth.count = train_scenes + SYNTH_TEST_SCENES;
     d.split = SplitKind::Image;
     d.train_fraction = train_scenes as f64 / d.synth.count as f64;
-    d.val_fraction = 0.2;
+    d.val_fraction = SYNTH_VAL_FRACTION;
     d.path = Some(work.join("data").join(d.synth.cache_key()));
 }
 
@@ -304,93 +326,4 @@ pub fn fingerprint(c: &TrainConfig) -> String {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn every_variant_differs_from_the_paper_net_in_one_respect() {
-        let p = Path::new("/data");
-        let base = base_config(Budget::Quick, DatasetKind::Synthetic, p, p, p);
-        for v in Variant::ALL.into_iter().skip(1) {
-            let mut c = base.clone();
-            v.apply(&mut c);
-            assert_ne!(fingerprint(&c), fingerprint(&base), "{} changes nothing", v.name());
-        }
-    }
-
-    #[test]
-    fn seeds_share_data_split_and_schedule() {
-        let p = Path::new("/data");
-        let runs = runs(Budget::Quick, 3, p, p, p);
-        assert_eq!(runs.len(), 3 * 7 * 3);
-        for r in &runs {
-            let first = runs.iter().find(|s| s.dataset == r.dataset).unwrap();
-            assert_eq!(r.config.experiment.data.split_seed, first.config.experiment.data.split_seed);
-            assert_eq!(r.config.experiment.data.path, first.config.experiment.data.path);
-            assert_eq!(r.config.experiment.schedule.epochs, first.config.experiment.schedule.epochs);
-            assert_eq!(r.config.experiment.crop.size_px, first.config.experiment.crop.size_px);
-        }
-    }
-
-    #[test]
-    fn synthetic_runs_test_on_200_held_apart_scenes() {
-        let p = Path::new("/data");
-        for budget in Budget::ALL {
-            let c = base_config(budget, DatasetKind::Synthetic, p, p, p);
-            let (train, test) = grasp_dataset::split::image_wise(
-                c.experiment.data.synth.count,
-                c.experiment.data.train_fraction,
-                c.experiment.data.split_seed,
-            );
-            assert_eq!(test.len(), SYNTH_TEST_SCENES, "{budget:?}");
-            let scenes = if budget == Budget::Quick { QUICK_SYNTH_TRAIN } else { 800 };
-            assert_eq!(train.len(), scenes, "{budget:?}");
-        }
-    }
-
-    #[test]
-    fn real_runs_are_the_folds_of_one_cross_validation() {
-        let p = Path::new("/data");
-        for r in runs(Budget::Quick, 3, p, p, p) {
-            let fold = r.config.experiment.data.fold;
-            if r.dataset == DatasetKind::Synthetic {
-                assert_eq!(fold, None);
-            } else {
-                assert_eq!(fold, Some(Fold { index: r.seed as usize, count: 3 }), "{:?}", r.dataset);
-            }
-        }
-        // One seed is no cross-validation: the fraction split stays.
-        assert!(runs(Budget::Quick, 1, p, p, p).iter().all(|r| r.config.experiment.data.fold.is_none()));
-    }
-
-    #[test]
-    fn quick_runs_learn_the_angle_as_cos_sin_and_synthetic_ones_end_by_convergence() {
-        let p = Path::new("/data");
-        for r in runs(Budget::Quick, 1, p, p, p) {
-            assert_eq!(
-                r.config.experiment.net.angle_head(),
-                grasp_net::AngleHead::CosSin,
-                "{}",
-                r.variant.name()
-            );
-            let patience = (r.dataset == DatasetKind::Synthetic).then_some(QUICK_STOP_PATIENCE);
-            assert_eq!(r.config.experiment.schedule.stop_patience, patience, "{}", r.dataset);
-        }
-    }
-
-    #[test]
-    fn quick_runs_are_112_px_and_the_synthetic_ones_on_960_scenes() {
-        let p = Path::new("/data");
-        for r in runs(Budget::Quick, 1, p, p, p) {
-            let e = &r.config.experiment;
-            assert_eq!(e.crop.size_px, 112, "{}", r.dataset);
-            if r.dataset == DatasetKind::Synthetic {
-                assert_eq!(e.data.synth.count, QUICK_SYNTH_TRAIN + SYNTH_TEST_SCENES);
-                assert_eq!(QUICK_SYNTH_TRAIN, 960);
-                assert_eq!(e.schedule.stop_min_epochs, Some(QUICK_STOP_MIN_EPOCHS));
-            } else {
-                assert_eq!(e.schedule.stop_min_epochs, None, "{}", r.dataset);
-            }
-        }
-    }
-}
+mod tests;

@@ -8,6 +8,10 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+mod provenance;
+use provenance::{code_version, utc_now};
+pub(crate) use provenance::{machine, merged_runs};
+
 /// What the report says about the invocation that made it.
 #[derive(Clone, Debug)]
 pub struct Context {
@@ -20,84 +24,6 @@ pub struct Context {
 
 pub(crate) fn pct(s: Option<Spread>) -> String {
     s.map_or("–".into(), |s| format!("{:.1} ± {:.1}", 100.0 * s.mean, 100.0 * s.std))
-}
-
-/// The code the report was made with: the commit, and `-dirty` when a tracked file outside the
-/// report's own folder `dir` differs from it (the report's plots and JSON are rewritten before
-/// this is asked, so they would always make it dirty).
-fn code_version(dir: &Path) -> String {
-    code_version_in(Path::new("."), dir)
-}
-
-/// [`code_version`] of the repository at `cwd` (`dir` relative to it).
-fn code_version_in(cwd: &Path, dir: &Path) -> String {
-    let git = |args: &[&str]| {
-        std::process::Command::new("git")
-            .current_dir(cwd)
-            .args(args)
-            .output()
-            .ok()
-            .filter(|o| o.status.success())
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-    };
-    let Some(head) = git(&["rev-parse", "--short", "HEAD"]) else {
-        return grasp_train::checkpoint::code_version();
-    };
-    let exclude = format!(":(exclude){}", dir.display());
-    match git(&["status", "--porcelain", "--untracked-files=no", "--", ".", &exclude]) {
-        Some(changes) if changes.is_empty() => head,
-        _ => format!("{head}-dirty"),
-    }
-}
-
-fn cpu_model() -> String {
-    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
-    let model = info.lines().find_map(|l| l.strip_prefix("model name")).and_then(|l| l.split(':').nth(1));
-    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
-    format!("{} ({cores} cores)", model.map_or("unknown CPU", str::trim))
-}
-
-/// `YYYY-MM-DD HH:MM UTC` without a date crate (days-from-civil, inverted).
-fn utc_now() -> String {
-    let secs =
-        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs()) as i64;
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z - era * 146_097;
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!("{y:04}-{m:02}-{d:02} {:02}:{:02} UTC", rem / 3600, rem % 3600 / 60)
-}
-
-/// The runs trained on another device than this invocation's (merged from that device's
-/// folder), one list per device; `None` when every run is this device's.
-pub(crate) fn merged_runs(results: &[RunResult], device: DeviceKind) -> Option<String> {
-    let mut by_device: BTreeMap<String, Vec<String>> = BTreeMap::new();
-    for r in results {
-        let Some(theirs) = r.config().map(|c| c.runtime.device).filter(|d| *d != device) else { continue };
-        let size = r.size_px.map_or(String::new(), |px| format!(" at {px} px"));
-        by_device.entry(theirs.to_string()).or_default().push(format!(
-            "{}{size} `{}` seed {}",
-            r.dataset,
-            r.variant.name(),
-            r.seed
-        ));
-    }
-    (!by_device.is_empty()).then(|| {
-        let lists: Vec<String> = by_device
-            .iter()
-            .map(|(d, runs)| format!("on {d} ({} runs): {}", runs.len(), runs.join(", ")))
-            .collect();
-        format!(
-            "- runs merged from another device (the same experiment, trained there): {}",
-            lists.join("; ")
-        )
-    })
 }
 
 pub(crate) fn on_dataset(results: &[RunResult], d: DatasetKind) -> Vec<&RunResult> {
@@ -259,19 +185,32 @@ fn curves_plot(dir: &Path, results: &[RunResult], d: DatasetKind) -> Result<Path
     Ok(path)
 }
 
+/// The precisions the runs trained in: one name, or with their counts when runs made on
+/// different machines differ (bf16 where the CPU computes it natively, fp32 elsewhere).
+fn precisions(rs: &[&RunResult]) -> String {
+    let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
+    for r in rs {
+        *counts.entry(r.config().map_or("?", |c| c.runtime.precision.name())).or_default() += 1;
+    }
+    match counts.len() {
+        1 => counts.keys().next().map_or(String::new(), |p| p.to_string()),
+        _ => counts.iter().map(|(p, n)| format!("{p} ({n} runs)")).collect::<Vec<_>>().join(", "),
+    }
+}
+
 /// How a data set's runs were split and how long they trained, from the first run's settings.
 fn setup_row(out: &mut String, results: &[RunResult], d: DatasetKind) {
     let rs = on_dataset(results, d);
     let (Some(r0), Some(images)) = (rs.first(), test_images(results, d)) else { return };
     let cfg = r0.config();
-    let (size, window, prec, extra) = cfg.as_ref().map_or(("?".into(), "?".into(), "?".into(), 0), |c| {
+    let (size, window, extra) = cfg.as_ref().map_or(("?".into(), "?".into(), 0), |c| {
         (
             c.experiment.crop.size_px.to_string(),
             c.experiment.crop.window_px.map_or(c.experiment.crop.size_px.to_string(), |w| format!("{w:.0}")),
-            c.runtime.precision.name().to_string(),
             c.experiment.data.extra_synthetic,
         )
     });
+    let prec = precisions(&rs);
     let wall = rs.iter().map(|r| r.train_wall_s).sum::<f64>() / rs.len() as f64;
     let split = cfg.as_ref().map_or("?".to_string(), |c| match c.experiment.data.fold {
         Some(f) => format!(
@@ -322,11 +261,11 @@ pub fn write(
     let _ = writeln!(
         out,
         "- machine: {}, libtorch threads {}, device {}",
-        cpu_model(),
+        machine(),
         tch::get_num_threads(),
         ctx.device
     );
-    if let Some(line) = merged_runs(results, ctx.device) {
+    if let Some(line) = merged_runs(results.iter().chain(study), ctx.device, &machine()) {
         let _ = writeln!(out, "{line}");
     }
     let _ = writeln!(
@@ -337,10 +276,7 @@ pub fn write(
         results.iter().map(|r| r.train_wall_s).sum::<f64>() / 60.0
     );
     let _ = writeln!(out, "- seeds per configuration: {} (seed 0 .. {}); the split, data and schedule are the same for every seed and configuration of a data set", ctx.seeds, ctx.seeds - 1);
-    let budget = match ctx.budget {
-        Budget::Quick => "quick: a reduced schedule for a 2-core CPU (112 px inputs; synthetic runs train at most 12 epochs and end once the success on their 96 validation scenes has not improved for 4, the real samples' runs 10 epochs, their 2-3 validation images being too few to judge; bf16 mixed precision where the CPU computes it natively; the angle as cos/sin maps): far from the paper's 60 epochs at 224 px; the `full` budget is the paper's schedule, for a GPU",
-        Budget::Full => "full: the paper's schedule (224 px, at most 60 epochs, ending after 10 without a better validation loss, Adam 1e-3, batch 8, the paper's K angle classes)",
-    };
+    let budget = ctx.budget.describe();
     let _ = writeln!(out, "- budget: {budget}\n");
     let _ = writeln!(out, "| data set | input px | crop window px | epochs trained | precision | train images (real + synthetic) | test images | mean train time / run |");
     let _ = writeln!(out, "|---|---|---|---|---|---|---|---|");
@@ -383,40 +319,4 @@ pub fn write(
     let readme = dir.join("README.md");
     write_atomic(&readme, out.as_bytes())?;
     Ok(readme)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn utc_now_is_a_plausible_date() {
-        let s = utc_now();
-        let year: i32 = s[..4].parse().unwrap();
-        assert!((2024..2100).contains(&year), "{s}");
-        assert_eq!(&s[4..5], "-");
-        assert!(s.ends_with("UTC"));
-    }
-
-    #[test]
-    fn the_code_version_is_dirty_for_changed_code_but_not_for_the_report_itself() {
-        let repo = tempfile::tempdir().unwrap();
-        let git = |args: &[&str]| {
-            let ok = std::process::Command::new("git").current_dir(repo.path()).args(args).status().unwrap();
-            assert!(ok.success(), "git {args:?}");
-        };
-        std::fs::create_dir(repo.path().join("results")).unwrap();
-        std::fs::write(repo.path().join("code.rs"), "fn a() {}").unwrap();
-        std::fs::write(repo.path().join("results/README.md"), "old").unwrap();
-        git(&["init", "-q"]);
-        git(&["add", "."]);
-        git(&["-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "x"]);
-        let (cwd, dir) = (repo.path(), Path::new("results"));
-        let head = code_version_in(cwd, dir);
-        assert!(!head.is_empty() && !head.ends_with("-dirty"), "{head}");
-        std::fs::write(repo.path().join("results/README.md"), "new").unwrap();
-        assert_eq!(code_version_in(cwd, dir), head, "the report's own folder is not the code");
-        std::fs::write(repo.path().join("code.rs"), "fn b() {}").unwrap();
-        assert_eq!(code_version_in(cwd, dir), format!("{head}-dirty"));
-    }
 }

@@ -1,6 +1,7 @@
 //! Training and evaluating the matrix: each run once, a finished run of the same configuration
 //! (the same fingerprint) reused and an interrupted one resumed, so an interrupted reproduction
 //! continues where it stopped.
+use crate::bank::Bank;
 use crate::matrix::{self, Budget, CurvePoint, RunResult, RunSpec};
 use crate::{report, to_json, write_atomic, ReproduceError};
 use grasp_net::Precision;
@@ -20,6 +21,8 @@ pub struct Request {
     pub out: PathBuf,
     /// Where the training runs go (kept, so a rerun continues).
     pub work: PathBuf,
+    /// Every finished run, read for runs to reuse and added to after each ([`Bank`]).
+    pub bank: PathBuf,
     /// Seeds per configuration (at least one; three for a spread).
     pub seeds: u64,
     pub cornell: PathBuf,
@@ -44,6 +47,7 @@ impl Request {
             device: DeviceKind::Cpu,
             out: PathBuf::from("docs/results"),
             work: PathBuf::from("runs/reproduce"),
+            bank: PathBuf::from("docs/results/runs.json"),
             seeds: 3,
             cornell: cornell.into(),
             jacquard: jacquard.into(),
@@ -142,6 +146,9 @@ pub enum Progress<'a> {
     Reusing { result: &'a Path },
     /// A finished run of the same experiment on another device is merged instead of training.
     Merging { result: &'a Path, device: DeviceKind },
+    /// The bank has a finished run of the same experiment, made on `machine` (`None`: not
+    /// recorded) and `device`: reused instead of training.
+    Banked { bank: &'a Path, machine: Option<&'a str>, device: DeviceKind },
     /// An interrupted run of this configuration continues from its `last` checkpoint, after
     /// `epochs` finished epochs.
     Resuming { checkpoint: &'a Path, epochs: usize },
@@ -157,15 +164,18 @@ pub fn reproduce(req: &Request, progress: &mut dyn FnMut(Progress)) -> Result<Pa
             return Err(ReproduceError::MissingData(d.clone()));
         }
     }
+    let mut bank = Bank::open(&req.bank)?;
     let mut results = Vec::with_capacity(specs.len());
     for (i, spec) in specs.iter().enumerate() {
         let cfg = req.config(spec);
         let elapsed_s = started.elapsed().as_secs_f64();
         progress(Progress::Run { index: i + 1, total: specs.len(), spec, elapsed_s });
-        // This request's own finished run first, then one of another device, else train it.
+        // This request's own finished run first, then the bank's, then one in another device's
+        // folder, else train it.
         let done = match reused(&cfg, progress)? {
             Some(done) => Some(done),
-            None => merge_from(&req.elsewhere(spec), &cfg, progress),
+            None => banked(&bank, spec, &cfg, progress)
+                .or_else(|| merge_from(&req.elsewhere(spec), &cfg, progress)),
         };
         let mut result = match done {
             Some(done) => done,
@@ -174,6 +184,7 @@ pub fn reproduce(req: &Request, progress: &mut dyn FnMut(Progress)) -> Result<Pa
         // The spec says which part of the report a run belongs to: a main-matrix run of the same
         // configuration, moved into a study folder, counts as the study's.
         result.size_px = spec.size_px;
+        bank.add(&result)?;
         results.push(result);
     }
     let ctx = report::Context {
@@ -188,6 +199,19 @@ pub fn reproduce(req: &Request, progress: &mut dyn FnMut(Progress)) -> Result<Pa
     report::write(&req.out, &main, &study, &ctx)
 }
 
+/// The bank's run of `spec` with the experiment of `cfg`, if it has one.
+fn banked(
+    bank: &Bank,
+    spec: &RunSpec,
+    cfg: &TrainConfig,
+    progress: &mut dyn FnMut(Progress),
+) -> Option<RunResult> {
+    let done = bank.find(spec, cfg)?;
+    let device = done.config().map_or(cfg.runtime.device, |c| c.runtime.device);
+    progress(Progress::Banked { bank: bank.path(), machine: done.machine.as_deref(), device });
+    Some(done.clone())
+}
+
 /// The first of `candidates` that finished the experiment of `cfg` on another device (its best
 /// guess already made): reused as it is, its own configuration (device, precision) kept.
 fn merge_from(
@@ -198,7 +222,7 @@ fn merge_from(
     candidates.iter().find_map(|path| {
         let done = read_result(path)?;
         let theirs = done.config()?;
-        let same = theirs.experiment == cfg.experiment && theirs.runtime.device != cfg.runtime.device;
+        let same = crate::bank::same_experiment(&theirs, cfg) && theirs.runtime.device != cfg.runtime.device;
         (same && done.best_guess.is_some()).then(|| {
             progress(Progress::Merging { result: path, device: theirs.runtime.device });
             done
@@ -241,6 +265,7 @@ fn run_one(
         variant: spec.variant,
         seed: spec.seed,
         size_px: spec.size_px,
+        machine: Some(report::machine()),
         fingerprint,
         best_guess: Some(best_guess(cfg, &eval)?),
         eval,

@@ -4,7 +4,8 @@
 //! scenes, the real samples cross-validated; they replaced the pins of commit b5bc626 on
 //! purpose; in stop 18 the quick synthetic runs moved to 112 px and 480 training scenes, in stop
 //! 19 the quick real runs to 112 px, in stop 20 the quick synthetic runs to 960 training scenes
-//! with patience from epoch 9, each on purpose, the full runs unchanged): four
+//! with patience from epoch 9, in stop 28 to a cap of 24 epochs with patience from epoch 18
+//! (the label study kept its 12), each on purpose, the full runs unchanged): four
 //! configurations written out in `fixtures/fingerprints.tsv` (readable when one differs), and an
 //! FNV-1a hash of the lines of the whole matrix of both budgets, 3 seeds, on fixed paths.
 //!
@@ -55,8 +56,8 @@ fn the_whole_matrix_has_the_pinned_fingerprints() {
     let lines = matrix_lines();
     assert_eq!(lines.len(), 2 * 7 * 3 * 3);
     let all = lines.concat();
-    assert_eq!(all.len(), 144_132, "length of all fingerprint lines");
-    assert_eq!(fnv1a(all.as_bytes()), 0x5f13_49ce_be17_76b8, "hash of all fingerprint lines");
+    assert_eq!(all.len(), 144_153, "length of all fingerprint lines");
+    assert_eq!(fnv1a(all.as_bytes()), 0x0875_fcde_ee07_0969, "hash of all fingerprint lines");
 }
 
 #[test]

@@ -26,6 +26,11 @@ pub struct Args {
     /// Where the training runs go (kept, so a rerun continues).
     #[arg(long, default_value = "runs/reproduce")]
     work: PathBuf,
+    /// The bank of finished runs (committed beside the report): a run of the same experiment in
+    /// it is reused, whichever machine or device made it, and every finished run is added, so a
+    /// matrix can be trained over several sessions and machines.
+    #[arg(long, default_value = "docs/results/runs.json")]
+    bank: PathBuf,
     /// Seeds per configuration (at least three for a spread).
     #[arg(long, default_value_t = 3)]
     seeds: u64,
@@ -63,6 +68,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         device: args.device,
         out: args.out,
         work: args.work,
+        bank: args.bank,
         seeds: args.seeds,
         cornell: args.cornell.unwrap_or_else(|| shared_dataset("cornell")),
         jacquard: args.jacquard.unwrap_or_else(|| shared_dataset("jacquard")),
@@ -91,6 +97,11 @@ fn print_progress(p: Progress) {
         Progress::Merging { result, device } => {
             eprintln!("  merging {} (trained on {device})", result.display())
         }
+        Progress::Banked { bank, machine, device } => eprintln!(
+            "  reusing the run of {} (made on {}, {device})",
+            bank.display(),
+            machine.unwrap_or("a machine not recorded")
+        ),
         Progress::Resuming { checkpoint, epochs } => {
             eprintln!("  resuming {} after {epochs} epochs", checkpoint.display())
         }

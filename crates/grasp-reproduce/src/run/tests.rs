@@ -8,6 +8,7 @@ fn request(budget: Budget, device: DeviceKind) -> Request {
         device,
         out: "docs/results".into(),
         work: "runs/reproduce".into(),
+        bank: "docs/results/runs.json".into(),
         seeds: 3,
         cornell: "/data/cornell".into(),
         jacquard: "/data/jacquard".into(),
@@ -146,10 +147,20 @@ fn a_finished_run_of_the_same_experiment_on_another_device_is_merged_and_marked(
     let cpu_path = dir.path().join("run").join("result.json");
     assert!(merge_from(&[cpu_path], &cfg, &mut |_| {}).is_none());
 
-    // The report names the merged run and its device, and says nothing when none is merged.
-    let line = report::merged_runs(&[done.clone(), gpu], DeviceKind::Cpu).unwrap();
-    assert!(line.contains("on cuda (1 runs): synthetic `paper` seed 0"), "{line}");
-    assert_eq!(report::merged_runs(&[done], DeviceKind::Cpu), None);
+    // The report names the merged run, its machine, device and precision, and says nothing when
+    // every run was made here; a run that did not record its machine (before stop 28) is listed.
+    let here = report::machine();
+    assert_eq!(done.machine.as_deref(), Some(here.as_str()), "a run records its machine");
+    let line = report::merged_runs(&[done.clone(), gpu], DeviceKind::Cpu, &here).unwrap();
+    assert!(line.contains(&format!("on {here}, cuda, fp32 (1 runs): synthetic `paper` seed 0")), "{line}");
+    assert_eq!(report::merged_runs(std::slice::from_ref(&done), DeviceKind::Cpu, &here), None);
+    let unrecorded = RunResult { machine: None, ..done };
+    let seed1 = RunResult { seed: 1, ..unrecorded.clone() };
+    let line = report::merged_runs(&[unrecorded, seed1], DeviceKind::Cpu, &here).unwrap();
+    assert!(
+        line.contains("on a machine not recorded, cpu, fp32 (2 runs): synthetic `paper` seeds 0, 1"),
+        "{line}"
+    );
 }
 
 #[test]
