@@ -25,6 +25,9 @@ fn help_lists_every_flag_and_both_budgets() {
         "--datasets",
         "--variants",
         "--threads",
+        "--label-sizes",
+        "--bank",
+        "--plan",
     ] {
         assert!(out.contains(flag), "--help lacks {flag}: {out}");
     }
@@ -50,4 +53,24 @@ fn bad_selections_are_refused_before_training() {
         assert!(err.contains(want), "{args:?}: expected {want:?} in {err}");
     }
     assert!(!work.exists(), "a refused reproduction wrote {}", work.display());
+}
+
+#[test]
+fn plan_lists_what_is_left_and_writes_nothing_and_a_damaged_bank_is_named() {
+    let dir = std::env::temp_dir().join(format!("grasp-reproduce-plan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (work, bank) = (dir.join("work"), dir.join("runs.json"));
+    let (w, b) = (work.to_str().unwrap(), bank.to_str().unwrap());
+    let base = ["reproduce", "--plan", "--work", w, "--out", w, "--bank", b, "--datasets", "synthetic"];
+    let (ok, out, err) = grasp(&[&base[..], &["--variants", "no-glff,grconvnet"]].concat());
+    assert!(ok, "{err}");
+    assert!(out.contains("synthetic / no-glff / seed 2: to train"), "{out}");
+    assert!(out.contains("6 runs: 0 done, 6 to train (at most 144 epochs in all)"), "{out}");
+    assert!(!work.exists() && !bank.exists(), "--plan wrote something");
+
+    std::fs::write(&bank, "[\n{\"dataset\": \"synthetic\",,\n]").unwrap();
+    let (ok, _, err) = grasp(&base);
+    assert!(!ok, "a damaged bank was accepted");
+    assert!(err.contains(b) && err.contains("line 2"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

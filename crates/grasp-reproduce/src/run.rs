@@ -99,7 +99,7 @@ impl Request {
     /// The `result.json` files where runs of this budget on other devices would be, for `spec`:
     /// a finished run of the same experiment is merged into the report instead of being trained
     /// again (the report marks its device).
-    fn elsewhere(&self, spec: &RunSpec) -> Vec<PathBuf> {
+    pub(crate) fn elsewhere(&self, spec: &RunSpec) -> Vec<PathBuf> {
         let own = self.runs_root();
         let mut roots = Vec::new();
         if self.budget == Budget::Quick {
@@ -214,7 +214,7 @@ fn banked(
 
 /// The first of `candidates` that finished the experiment of `cfg` on another device (its best
 /// guess already made): reused as it is, its own configuration (device, precision) kept.
-fn merge_from(
+pub(crate) fn merge_from(
     candidates: &[PathBuf],
     cfg: &TrainConfig,
     progress: &mut dyn FnMut(Progress),
@@ -289,10 +289,7 @@ fn train_or_resume(
     let out = &cfg.runtime.out;
     let layout = grasp_train::RunLayout::new(out);
     let last = layout.last();
-    let resume_at = Checkpoint::open(&last)
-        .ok()
-        .filter(|ck| matrix::fingerprint(&ck.meta.config) == fingerprint)
-        .map(|ck| ck.meta.epoch);
+    let resume_at = resumable(cfg, fingerprint);
     let earlier_s = match resume_at {
         Some(epoch) => {
             let log = layout.log();
@@ -313,6 +310,16 @@ fn train_or_resume(
     let outcome = grasp_train::train_with(cfg, &opts, &mut Silent)
         .map_err(|e| ReproduceError::train("training", out, e))?;
     Ok((outcome, earlier_s))
+}
+
+/// The epochs an interrupted run of `cfg` (of this `fingerprint`) finished, if its `last`
+/// checkpoint is there to continue from.
+pub(crate) fn resumable(cfg: &TrainConfig, fingerprint: &str) -> Option<usize> {
+    let last = grasp_train::RunLayout::new(&cfg.runtime.out).last();
+    Checkpoint::open(&last)
+        .ok()
+        .filter(|ck| matrix::fingerprint(&ck.meta.config) == fingerprint)
+        .map(|ck| ck.meta.epoch)
 }
 
 /// The run's best checkpoint on its test images, every image's best peak kept.
@@ -355,7 +362,7 @@ fn learning_curve(cfg: &TrainConfig) -> Result<Vec<CurvePoint>, ReproduceError> 
         .collect())
 }
 
-fn read_result(path: &Path) -> Option<RunResult> {
+pub(crate) fn read_result(path: &Path) -> Option<RunResult> {
     serde_json::from_slice(&std::fs::read(path).ok()?).ok()
 }
 

@@ -7,7 +7,7 @@
 //! not trained again, and an interrupted one resumes, so a reproduction continues where it stopped. The work is
 //! `grasp-reproduce`'s; this module parses the arguments and prints the progress.
 use clap::builder::{PossibleValuesParser, TypedValueParser};
-use grasp_reproduce::{Budget, Progress, Request};
+use grasp_reproduce::{Budget, Planned, Progress, Request, Source};
 use grasp_train::DeviceKind;
 use std::path::PathBuf;
 
@@ -54,6 +54,11 @@ pub struct Args {
     /// these input sizes (comma separated px, e.g. 112,224), and whether their ranking changes.
     #[arg(long, value_delimiter = ',', value_name = "PX")]
     label_sizes: Vec<usize>,
+    /// Only print where each selected run would come from (its folder, the bank, another
+    /// device's folder, a resume, or training from the start) and how many epochs are left to
+    /// train; trains, evaluates and writes nothing.
+    #[arg(long)]
+    plan: bool,
 }
 
 fn shared_dataset(name: &str) -> PathBuf {
@@ -79,8 +84,42 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         command: std::env::var("GRASP_INVOKED_AS")
             .unwrap_or_else(|_| std::env::args().collect::<Vec<_>>().join(" ")),
     };
+    if args.plan {
+        return print_plan(&grasp_reproduce::plan(&req)?);
+    }
     let readme = grasp_reproduce::reproduce(&req, &mut print_progress)?;
     println!("report: {}", readme.display());
+    Ok(())
+}
+
+fn print_plan(plan: &[Planned]) -> anyhow::Result<()> {
+    let mut left_epochs = 0;
+    for p in plan {
+        let size = p.size_px.map_or(String::new(), |px| format!(" at {px} px"));
+        let (what, left) = match &p.source {
+            Source::Folder => ("done (its run folder)".to_string(), 0),
+            Source::Bank { machine, device } => (
+                format!(
+                    "done (the bank: made on {}, {device})",
+                    machine.as_deref().unwrap_or("a machine not recorded")
+                ),
+                0,
+            ),
+            Source::OtherDevice(path) => (format!("done (merged from {})", path.display()), 0),
+            Source::Resume { epochs } => {
+                (format!("resumes after epoch {epochs}"), p.epochs.saturating_sub(*epochs))
+            }
+            Source::Train => ("to train".to_string(), p.epochs),
+        };
+        left_epochs += left;
+        println!("{}{size} / {} / seed {}: {what}", p.dataset, p.variant.name(), p.seed);
+    }
+    let to_do = plan.iter().filter(|p| matches!(p.source, Source::Train | Source::Resume { .. })).count();
+    println!(
+        "{} runs: {} done, {to_do} to train (at most {left_epochs} epochs in all)",
+        plan.len(),
+        plan.len() - to_do
+    );
     Ok(())
 }
 
