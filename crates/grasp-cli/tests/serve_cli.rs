@@ -241,6 +241,10 @@ fn serve_answers_a_real_http_client_as_predict_does() {
     let agent = grasp_serve::bench::client();
     let (status, text) = grasp_serve::bench::post(&agent, &url, "application/json", b"{}").unwrap();
     assert!(status == 400 && text.contains("multipart/form-data"), "{status} {text}");
+    // A refusal whose body the server did not read closes the connection, and says so: the
+    // agent's next request (below) must not be sent on it.
+    let raw = raw_post(&server.base, "application/json", b"{}");
+    assert!(raw.to_ascii_lowercase().contains("\r\nconnection: close\r\n"), "{raw}");
     let (ct, body) = grasp_serve::bench::rgbd_body(&sample("r.png"), &sample("d.tiff")).unwrap();
     let (status, text) = grasp_serve::bench::post(&agent, &format!("{url}?top_n=many"), &ct, &body).unwrap();
     assert!(status == 400 && text.contains("top_n"), "{status} {text}");
@@ -269,4 +273,24 @@ fn bench_serve_reports_rate_and_percentiles() {
     let [p50, p90, p99, max] = ["p50", "p90", "p99", "max"].map(|k| l[k].as_f64().unwrap());
     assert!(0.0 < p50 && p50 <= p90 && p90 <= p99 && p99 <= max, "{l}");
     assert!(r["requests_per_s"].as_f64().unwrap() > 0.0);
+}
+
+/// The head of the answer to a POST of `body` to `base`/grasps over a bare socket.
+fn raw_post(base: &str, content_type: &str, body: &[u8]) -> String {
+    use std::io::{Read, Write};
+    let addr = base.trim_start_matches("http://");
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    let head = format!(
+        "POST /grasps HTTP/1.1\r\nHost: {addr}\r\nContent-Type: {content_type}\r\nContent-Length: {}\r\n\r\n",
+        body.len()
+    );
+    s.write_all(head.as_bytes()).unwrap();
+    s.write_all(body).unwrap();
+    // A server that keeps the connection open would leave this waiting: time out and judge the
+    // answer read so far.
+    s.set_read_timeout(Some(std::time::Duration::from_secs(10))).unwrap();
+    let mut answer = Vec::new();
+    let _ = s.read_to_end(&mut answer);
+    let text = String::from_utf8_lossy(&answer).into_owned();
+    text.split("\r\n\r\n").next().unwrap_or_default().to_string() + "\r\n"
 }

@@ -24,6 +24,17 @@ fn error(status: u16, message: String) -> Response {
     (code, Json(serde_json::json!({ "error": message }))).into_response()
 }
 
+/// [`error`] for a request whose body may not have been read to its end (not multipart, or an
+/// upload refused part way): hyper then closes the connection after the answer, so the answer
+/// says so (`Connection: close`). Without it a client that keeps connections alive sent its next
+/// request on the closed one and saw "peer disconnected" instead of an answer (a flaky
+/// `serve_cli` test under load, stop 28).
+fn refusal_closing(status: u16, message: String) -> Response {
+    let mut r = error(status, message);
+    r.headers_mut().insert(axum::http::header::CONNECTION, axum::http::HeaderValue::from_static("close"));
+    r
+}
+
 /// `POST /grasps` and `GET /health` on `service`.
 pub fn router(service: Arc<GraspService>, max_upload_bytes: usize) -> Router {
     Router::new()
@@ -50,7 +61,7 @@ async fn grasps(
     // axum's own rejections are plain text; a client gets the same JSON error for every refusal.
     let multipart = match multipart {
         Ok(m) => m,
-        Err(e) => return error(400, format!("{}: {EXPECTED}", e.body_text())),
+        Err(e) => return refusal_closing(400, format!("{}: {EXPECTED}", e.body_text())),
     };
     // The body is read before the query is judged: answering while the client still sends its
     // upload closes the connection under it, and the client sees a broken pipe, not the 400.
@@ -60,7 +71,7 @@ async fn grasps(
     };
     let upload = match upload {
         Ok(u) => u,
-        Err(e) => return error(e.status(), e.to_string()),
+        Err(e) => return refusal_closing(e.status(), e.to_string()),
     };
     if query.top_n == Some(0) {
         return error(400, "top_n must be at least 1".into());
