@@ -62,21 +62,20 @@ impl Bank {
     /// cores) lose each other's runs only if they write in the same instant, and a lost run is
     /// added again by the next reproduction that finds it in its run folder.
     pub fn add(&mut self, run: &RunResult) -> Result<(), ReproduceError> {
+        // One entry per configuration and study size (a main-matrix run reused by the study is
+        // the study's too).
+        let same = |a: &RunResult, b: &RunResult| a.fingerprint == b.fingerprint && a.size_px == b.size_px;
         if let Ok(now) = Self::open(&self.path) {
             for r in now.runs {
-                if !self
-                    .runs
-                    .iter()
-                    .any(|mine| mine.fingerprint == r.fingerprint && mine.size_px == r.size_px)
-                {
+                if !self.runs.iter().any(|mine| same(mine, &r)) {
                     self.runs.push(r);
                 }
             }
         }
         let key = |r: &RunResult| (r.dataset.name(), r.size_px, r.variant, r.seed, r.fingerprint.clone());
-        let same = self.runs.iter().position(|r| r.fingerprint == run.fingerprint && key(r) == key(run));
+        let existing = self.runs.iter().position(|r| same(r, run));
         let new = serde_json::to_value(run).ok();
-        if let Some(i) = same {
+        if let Some(i) = existing {
             if serde_json::to_value(&self.runs[i]).ok() == new {
                 return Ok(());
             }
