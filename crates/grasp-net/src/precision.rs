@@ -1,8 +1,10 @@
-//! `--precision auto`: bf16 mixed precision only where the hardware computes bf16 natively (CUDA,
-//! or a CPU with AVX-512-BF16 or AMX-BF16); fp32 elsewhere, because libtorch emulates bf16 on
-//! other CPUs at about 2.5x the cost of fp32 (measured on a Skylake-class Xeon, issue 13) and
-//! 9-34x on an AVX2-only AMD EPYC (docs/speed.md). A forced `--precision bf16` there is kept, with
-//! a warning in its reason.
+//! `--precision auto`: bf16 mixed precision only where it is faster than fp32: on CUDA, and on a
+//! CPU with AMX-BF16 (training 2.5x faster than fp32 on an AMX Xeon, docs/training.md). fp32
+//! elsewhere: libtorch emulates bf16 on CPUs without bf16 instructions at about 2.5x the cost of
+//! fp32 (a Skylake-class Xeon, issue 13) and 9-34x on an AVX2-only AMD EPYC (docs/speed.md), and
+//! AVX-512-BF16 alone does not pay either: on a Xeon with avx512_bf16 but no AMX, the paper net's
+//! training step ran at 0.52-0.77x of fp32 (docs/training.md, "Precision"). A forced
+//! `--precision bf16` there is kept, with a warning in its reason.
 use std::str::FromStr;
 
 use crate::error::NetError;
@@ -62,30 +64,32 @@ impl PrecisionChoice {
         let decision = |precision: Precision, reason: String| PrecisionDecision { precision, reason };
         let fixed = |p: Precision| decision(p, format!("--precision {}", p.name()));
         let flags = cpu_bf16_flags(cpuinfo);
-        // The one test of "bf16 would be emulated", for `auto` and for a forced bf16 alike.
-        let emulated = !device.is_cuda() && flags.is_empty();
-        const NO_BF16: &str = "this CPU has neither avx512_bf16 nor amx_bf16, so bf16";
+        // The one test of "bf16 would be slower than fp32", for `auto` and a forced bf16 alike.
+        let slow = !device.is_cuda() && !flags.iter().any(|f| f == "amx_bf16");
+        let why_slow = if flags.is_empty() {
+            "this CPU has neither avx512_bf16 nor amx_bf16 (bf16 would be emulated)".to_string()
+        } else {
+            format!("this CPU has {} but no amx_bf16 (bf16 measured slower there)", flags.join(", "))
+        };
         match self {
             Self::Fp32 => fixed(Precision::Fp32),
             // Honoured, but said: on an AVX2-only AMD EPYC emulated bf16 ran inference 12-34x
             // and training 9x slower than fp32 (docs/speed.md), so a user should know.
-            Self::Bf16 if emulated => decision(
+            Self::Bf16 if slow => decision(
                 Precision::Bf16,
                 format!(
-                    "--precision bf16; warning: {NO_BF16} is emulated (much slower than fp32; \
-                     --precision auto would pick fp32)"
+                    "--precision bf16; warning: {why_slow}: slower than fp32, \
+                     --precision auto would pick fp32"
                 ),
             ),
             Self::Bf16 => fixed(Precision::Bf16),
             Self::Auto if device.is_cuda() => {
                 decision(Precision::Bf16, "auto: CUDA computes bf16 natively".into())
             }
-            Self::Auto if emulated => {
-                decision(Precision::Fp32, format!("auto: {NO_BF16} would be emulated (slower than fp32)"))
-            }
+            Self::Auto if slow => decision(Precision::Fp32, format!("auto: {why_slow}, so fp32")),
             Self::Auto => decision(
                 Precision::Bf16,
-                format!("auto: this CPU computes bf16 natively ({})", flags.join(", ")),
+                format!("auto: this CPU computes bf16 with AMX ({})", flags.join(", ")),
             ),
         }
     }
@@ -104,6 +108,8 @@ mod tests {
 
     const SKYLAKE: &str = "processor\t: 0\nflags\t\t: fpu sse avx2 avx512f avx512bw avx512vl\n";
     const SAPPHIRE: &str = "flags\t\t: avx512f avx512_bf16 amx_bf16 amx_tile amx_int8\n";
+    /// The flags of stop 29's Xeon (bf16 instructions, AMX hidden): bf16 trained slower there.
+    const NO_AMX: &str = "flags\t\t: avx512f avx512_bf16 avx512_fp16 avx512_vnni avx_vnni\n";
 
     #[test]
     fn auto_is_fp32_without_native_bf16_and_bf16_with_it() {
@@ -113,6 +119,9 @@ mod tests {
         let d = PrecisionChoice::Auto.resolve_with(Device::Cpu, SAPPHIRE);
         assert_eq!(d.precision, Precision::Bf16);
         assert!(d.reason.contains("amx_bf16, avx512_bf16"), "{}", d.reason);
+        let d = PrecisionChoice::Auto.resolve_with(Device::Cpu, NO_AMX);
+        assert_eq!(d.precision, Precision::Fp32);
+        assert!(d.reason.contains("avx512_bf16 but no amx_bf16"), "{}", d.reason);
         assert_eq!(PrecisionChoice::Auto.resolve_with(Device::Cuda(0), SKYLAKE).precision, Precision::Bf16);
     }
 
@@ -122,6 +131,13 @@ mod tests {
         let forced = PrecisionChoice::Bf16.resolve_with(Device::Cpu, SKYLAKE);
         assert_eq!(forced.precision, Precision::Bf16);
         assert!(forced.reason.contains("warning") && forced.reason.contains("emulated"), "{}", forced.reason);
+        let forced = PrecisionChoice::Bf16.resolve_with(Device::Cpu, NO_AMX);
+        assert_eq!(forced.precision, Precision::Bf16);
+        assert!(
+            forced.reason.contains("warning") && forced.reason.contains("no amx_bf16"),
+            "{}",
+            forced.reason
+        );
         for (device, info) in [(Device::Cpu, SAPPHIRE), (Device::Cuda(0), SKYLAKE)] {
             let native = PrecisionChoice::Bf16.resolve_with(device, info);
             assert_eq!(native.reason, "--precision bf16", "{device:?}");
