@@ -16,6 +16,7 @@ fn main() {
     println!("cargo:rerun-if-changed=csrc/deform_columns.cpp");
     println!("cargo:rerun-if-changed=csrc/winograd.cpp");
     println!("cargo:rerun-if-changed=csrc/winograd.h");
+    println!("cargo:rerun-if-changed=csrc/winograd_f43.h");
     println!("cargo:rerun-if-changed=csrc/winograd_train.cpp");
     println!("cargo:rerun-if-changed=csrc/profile.cpp");
     println!("cargo:rerun-if-changed=csrc/native.h");

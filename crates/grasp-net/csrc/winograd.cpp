@@ -28,10 +28,12 @@
 
 #include "native.h"
 #include "winograd.h"
+#include "winograd_f43.h"
 
 namespace {
 
 using grasp::winograd::Tiles;
+using namespace grasp::winograd::f43;
 
 // The nonzero entries of each row of a small row-major matrix (rows x cols <= 8 x 8): the
 // transforms' matrices are a third zeros, and skipping them is most of the arithmetic saved.
@@ -80,15 +82,11 @@ GRASP_INLINE inline void combine(const Sparse& s, int64_t r, const float* const*
   store<CB, STREAM>(out, acc);
 }
 
-// The transforms written out: F(4,3)'s B^T (6 x 6, the input's) and A (6 x 4, the output
-// gradient's), their rows' common terms shared and every loop unrolled at compile time. Through
-// Sparse the same sums ran at about a tenth of the FMA peak and 40 % of the copy bandwidth: each
-// multiply-add waited on a nonzero's column index and pointer (docs/speed.md, stop 27).
+// The transforms written out (winograd_f43.h): F(4,3)'s B^T (the input's) and A (the output
+// gradient's). Through Sparse the same sums ran at about a tenth of the FMA peak and 40 % of the
+// copy bandwidth: each multiply-add waited on a nonzero's column index and pointer
+// (docs/speed.md, stop 27).
 enum class Fixed { None, F4Input, F4Grad };
-
-constexpr float F4_BT[36] = {4, 0, -5, 0, 1, 0, 0, -4, -4, 1, 1, 0, 0, 4, -4, -1, 1, 0,
-                             0, -2, -1, 2, 1, 0, 0, 2, -1, -2, 1, 0, 0, 4, 0, -5, 0, 1};
-constexpr float F4_A[24] = {1, 0, 0, 0, 1, 1, 1, 1, 1, -1, 1, -1, 1, 2, 4, 8, 1, -2, 4, -8, 0, 0, 0, 1};
 
 // Set by grasp_winograd_generic (tests and races): every matrix through Sparse.
 std::atomic<bool> generic_only{false};
@@ -115,26 +113,10 @@ GRASP_INLINE inline void rows(const Sparse& s, int64_t a, const float* const* in
     for (int64_t r = 0; r < a; ++r) combine<CB, STREAM>(s, r, in, out[r]);
   } else {
     float r[6][CB];
-    for (int k = 0; k < CB; ++k) {
-      if constexpr (F == Fixed::F4Input) {
-        const float d0 = in[0][k], d1 = in[1][k], d2 = in[2][k], d3 = in[3][k], d4 = in[4][k], d5 = in[5][k];
-        const float p = d4 - 4.0f * d2, q = d3 - 4.0f * d1, u = d4 - d2, w = 2.0f * (d3 - d1);
-        r[0][k] = 4.0f * d0 - 5.0f * d2 + d4;
-        r[1][k] = p + q;
-        r[2][k] = p - q;
-        r[3][k] = u + w;
-        r[4][k] = u - w;
-        r[5][k] = 4.0f * d1 - 5.0f * d3 + d5;
-      } else {
-        const float d0 = in[0][k], d1 = in[1][k], d2 = in[2][k], d3 = in[3][k];
-        const float e = d0 + d2, o = d1 + d3, e4 = d0 + 4.0f * d2, o8 = 2.0f * d1 + 8.0f * d3;
-        r[0][k] = d0;
-        r[1][k] = e + o;
-        r[2][k] = e - o;
-        r[3][k] = e4 + o8;
-        r[4][k] = e4 - o8;
-        r[5][k] = d3;
-      }
+    if constexpr (F == Fixed::F4Input) {
+      bt_rows<CB>(in, r);
+    } else {
+      a_rows<CB>(in, r);
     }
     for (int i = 0; i < 6; ++i) store<CB, STREAM>(out[i], r[i]);
   }
@@ -180,20 +162,6 @@ GRASP_INLINE inline void tile_channels(const Tiles& t, int64_t win, const Sparse
   for (; k < c; ++k) tile_block<F, 1, false>(t, win, b, src, k, buf, out, ts);
 }
 
-// F(4,3)'s A^T (4 x 6) written out, as the input side's (Fixed): out[j] = (A^T in)[j].
-constexpr float F4_AT[24] = {1, 1, 1, 1, 1, 0, 0, 1, -1, 2, -2, 0, 0, 1, 1, 4, 4, 0, 0, 1, -1, 8, -8, 1};
-
-template <int CB>
-GRASP_INLINE inline void at_rows(const float* const* in, float (*out)[CB]) {
-  for (int k = 0; k < CB; ++k) {
-    const float m0 = in[0][k], m1 = in[1][k], m2 = in[2][k], m3 = in[3][k], m4 = in[4][k], m5 = in[5][k];
-    const float s = m1 + m2, d = m1 - m2, s2 = m3 + m4, d2 = m3 - m4;
-    out[0][k] = m0 + s + s2;
-    out[1][k] = d + 2.0f * d2;
-    out[2][k] = s + 4.0f * s2;
-    out[3][k] = d + 8.0f * d2 + m5;
-  }
-}
 
 // Channels [k0, k0 + CB) of one F(4,3) output tile (rows r*4.., columns q*4.. of image `img`):
 // y = A^T M A + bias from the tile's products `tile` (taps `tap_stride` floats apart), the pixels
