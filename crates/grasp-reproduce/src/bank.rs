@@ -35,13 +35,14 @@ impl Bank {
     }
 
     /// A finished run of `spec` with the experiment of `cfg` (what is learned: data, net, labels,
-    /// schedule, seed), its best guess made; one of `cfg`'s own device and precision first.
+    /// schedule, seed, input size), its best guess made; one of `cfg`'s own device and precision
+    /// first. Whichever part of the report made it: the label study's run at the matrix's size is
+    /// the matrix's run.
     pub fn find(&self, spec: &RunSpec, cfg: &TrainConfig) -> Option<&RunResult> {
         let candidates = self.runs.iter().filter(|r| {
             r.dataset == spec.dataset
                 && r.variant == spec.variant
                 && r.seed == spec.seed
-                && r.size_px == spec.size_px
                 && r.best_guess.is_some()
         });
         let mut same_experiment =
@@ -188,6 +189,26 @@ mod tests {
         let reopened = Bank::open(&path).unwrap();
         assert_eq!(reopened.runs().len(), 2);
         assert_eq!(reopened.find(&s, &cpu).map(|r| r.eval.summary.success_rate), Some(0.7));
+    }
+
+    #[test]
+    fn the_label_study_reuses_the_matrix_run_of_its_size_and_trains_the_others() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut bank = Bank::open(&dir.path().join("runs.json")).unwrap();
+        let matrix_run = spec(Variant::Gauss2dLabels, 1);
+        bank.add(&result(&matrix_run, &matrix_run.config, 0.8)).unwrap();
+        let p = Path::new("/data");
+        let study = crate::label_study::label_runs(Budget::Quick, 3, &[matrix::QUICK_SIZE, 224], p);
+        let of_size = |px: usize| {
+            study
+                .iter()
+                .find(|r| r.variant == Variant::Gauss2dLabels && r.seed == 1 && r.size_px == Some(px))
+                .unwrap()
+        };
+        let same = of_size(matrix::QUICK_SIZE);
+        assert_eq!(bank.find(same, &same.config).map(|r| r.eval.summary.success_rate), Some(0.8));
+        let larger = of_size(224);
+        assert!(bank.find(larger, &larger.config).is_none(), "224 px is another experiment");
     }
 
     #[test]

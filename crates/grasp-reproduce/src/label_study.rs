@@ -1,13 +1,11 @@
 //! The label claim at other input sizes (issue 18, item 4): the paper net with ggt, binary and
 //! 2-D Gaussian labels on the synthetic scenes at each size of `--label-sizes` (the paper's is
 //! 224 px), the same seeds, data and schedule at every size, and whether the ranking of the three
-//! changes with the size. The quick study trains on [`LABEL_STUDY_SYNTH_TRAIN`] scenes (the main
-//! matrix's until it moved to 480), so that its 224 px runs stay valid; otherwise its runs are the
-//! main matrix's synthetic ones at another size.
-use crate::matrix::{
-    base_config, synthetic_data, Budget, RunResult, RunSpec, Variant, LABEL_STUDY_EPOCHS,
-    LABEL_STUDY_SYNTH_TRAIN,
-};
+//! changes with the size. Its runs are the main matrix's synthetic ones at another size (since
+//! stop 29; before, the quick study trained stop 18's 240 scenes for 12 epochs, where some of its
+//! nets had not learned: 0-39 % at 96 px), so at the matrix's own size (112 px) they are the
+//! matrix's runs, reused from the bank, and the study's verdict is between converged nets.
+use crate::matrix::{base_config, Budget, RunResult, RunSpec, Variant};
 use crate::report::pct;
 use crate::stats::{self, compare, Decoder, Verdict};
 use grasp_train::DatasetKind;
@@ -18,21 +16,15 @@ use std::path::Path;
 /// The three label modes, as configurations of the matrix.
 pub const LABEL_VARIANTS: [Variant; 3] = [Variant::Paper, Variant::BinaryLabels, Variant::Gauss2dLabels];
 
-/// The configuration every run of the study starts from (before its label mode, size and seed).
+/// The configuration every run of the study starts from (before its label mode, size and seed):
+/// the main matrix's synthetic one.
 pub fn study_base(budget: Budget, work: &Path) -> TrainConfig {
-    let mut c = base_config(budget, DatasetKind::Synthetic, work, work, work);
-    if budget == Budget::Quick {
-        synthetic_data(&mut c.experiment.data, LABEL_STUDY_SYNTH_TRAIN, work);
-        // The study keeps stop 18's schedule (its 224 px runs took 75 minutes; not retrained).
-        c.experiment.schedule.epochs = LABEL_STUDY_EPOCHS;
-        c.experiment.schedule.stop_min_epochs = None;
-    }
-    c
+    base_config(budget, DatasetKind::Synthetic, work, work, work)
 }
 
 /// The study's runs: every label mode, seed and size on the synthetic scenes. Seed by seed, so
-/// that a study cut short (a 224 px run takes a quarter of an hour on 2 cores) has compared all
-/// three label modes on its first seeds.
+/// that a study cut short (a 224 px run is about 4x a 112 px one) has compared all three label
+/// modes on its first seeds.
 pub fn label_runs(budget: Budget, seeds: u64, sizes: &[usize], work: &Path) -> Vec<RunSpec> {
     let mut out = Vec::new();
     for &size in sizes {
@@ -77,10 +69,10 @@ fn ranking(at: &[RunResult]) -> Option<(Vec<Variant>, String)> {
 pub(crate) fn section(out: &mut String, study: &[RunResult]) {
     let _ = writeln!(out, "## The label claim at other input sizes\n");
     if study.is_empty() {
-        let _ = writeln!(out, "Not run in this invocation: `--label-sizes 96,112,224` trains the paper net with each label mode on the synthetic scenes at those sizes (9 runs a size; 224 px is about 4x the time of 112 px).\n");
+        let _ = writeln!(out, "Not run in this invocation: `--label-sizes 112,224` compares the paper net's three label modes on the synthetic scenes at those sizes (9 runs a size, the main matrix's at another size: at 112 px its own runs; 224 px is about 4x the time of 112 px).\n");
         return;
     }
-    let _ = writeln!(out, "The paper net with each label mode on the synthetic scenes; the same data, seeds and schedule at every size (the same 224 px window, resampled; in the quick budget {LABEL_STUDY_SYNTH_TRAIN} training scenes, the main matrix's until it moved to more, and the same 200 test scenes). Ranked by success at J > 0.25 (decoder of training): `>` a step larger than the seeds' spread, `≈` within it.\n");
+    let _ = writeln!(out, "The paper net with each label mode on the synthetic scenes; the same data, seeds and schedule at every size (the same 224 px window, resampled; the main matrix's synthetic data, schedule and 200 test scenes, so at the matrix's size the runs are its own). Ranked by success at J > 0.25 (decoder of training): `>` a step larger than the seeds' spread, `≈` within it.\n");
     let mut sizes: Vec<usize> = study.iter().filter_map(|r| r.size_px).collect();
     sizes.sort_unstable();
     sizes.dedup();
@@ -129,35 +121,25 @@ mod tests {
 
     #[test]
     fn the_study_is_the_three_label_modes_at_each_size_with_every_seed() {
-        let runs = label_runs(Budget::Quick, 3, &[112, 224], Path::new("/w"));
+        let w = Path::new("/w");
+        let runs = label_runs(Budget::Quick, 3, &[112, 224], w);
         assert_eq!(runs.len(), 2 * 3 * 3);
-        let base = study_base(Budget::Quick, Path::new("/w"));
-        let main = base_config(
-            Budget::Quick,
-            DatasetKind::Synthetic,
-            Path::new("/w"),
-            Path::new("/w"),
-            Path::new("/w"),
-        );
+        let main = crate::matrix::runs(Budget::Quick, 3, w, w, w);
         for r in &runs {
             assert_eq!(r.config.experiment.crop.size_px, r.size_px.unwrap());
             assert_eq!(r.dataset, DatasetKind::Synthetic);
-            // Only the size (and the variant's labels) differ between the study's runs.
-            let mut same = r.config.clone();
-            same.experiment.crop.size_px = base.experiment.crop.size_px;
-            same.experiment.labels = base.experiment.labels;
-            same.experiment.seed = base.experiment.seed;
-            assert_eq!(crate::fingerprint(&same), crate::fingerprint(&base));
-            assert_eq!(r.config.experiment.data.synth.count, LABEL_STUDY_SYNTH_TRAIN + 200);
+            // The main matrix's run of the same label mode and seed, but for the size.
+            let twin = main
+                .iter()
+                .find(|m| m.dataset == r.dataset && m.variant == r.variant && m.seed == r.seed)
+                .unwrap();
+            let mut resized = twin.config.clone();
+            resized.experiment.crop.size_px = r.size_px.unwrap();
+            assert_eq!(crate::fingerprint(&resized), crate::fingerprint(&r.config));
+            // So at the matrix's own size the study's run is the matrix's (reused, not retrained).
+            let same_size = twin.config.experiment.crop.size_px == r.size_px.unwrap();
+            assert_eq!(crate::fingerprint(&twin.config) == crate::fingerprint(&r.config), same_size);
         }
-        // And the study's from the main matrix's by the number of scenes and the schedule's
-        // length (stop 18's 12 epochs, patience from the start) only.
-        assert_eq!(base.experiment.schedule.epochs, 12);
-        let mut same = base.clone();
-        same.experiment.data = main.experiment.data.clone();
-        same.experiment.schedule.epochs = main.experiment.schedule.epochs;
-        same.experiment.schedule.stop_min_epochs = main.experiment.schedule.stop_min_epochs;
-        same.experiment.crop.size_px = main.experiment.crop.size_px;
-        assert_eq!(crate::fingerprint(&same), crate::fingerprint(&main));
+        assert!(runs.iter().any(|r| r.size_px == Some(crate::matrix::QUICK_SIZE)));
     }
 }

@@ -122,8 +122,6 @@ pub const QUICK_SIZE: usize = 112;
 /// cap), and twice the epochs had bought them 10-25 points at 480 scenes (docs/training.md, "More
 /// steps"; issue 18 asks for runs that converged).
 pub const QUICK_SYNTH_EPOCHS: usize = 24;
-/// The label study's cap (stop 18's schedule, kept so that its 224 px runs are not retrained).
-pub const LABEL_STUDY_EPOCHS: usize = 12;
 /// Patience 3 on 24 validation scenes stopped runs at epoch 6-9 on noise (one scene is 4
 /// points): 4 epochs on 48.
 pub const QUICK_STOP_PATIENCE: usize = 4;
@@ -142,9 +140,9 @@ pub const QUICK_SYNTH_TRAIN: usize = 960;
 /// (gauss2d seed 2 at 24.5 %, no DCN seed 2 at 56 % in stop 18's matrix). At three quarters of the
 /// cap (9 of 12 until stop 27, 18 of 24 since) it is down to 15 %.
 pub const QUICK_STOP_MIN_EPOCHS: usize = 18;
-/// The label study's training scenes at every size (the matrix's until stop 18), so that its
-/// 224 px runs, 75 minutes on 2 cores, stay comparable across sizes and are not retrained.
-pub const LABEL_STUDY_SYNTH_TRAIN: usize = 240;
+/// The synthetic scene count the real samples' quick runs record (the matrix's until stop 18; the
+/// label study's until stop 29): part of their fingerprint, so kept.
+const REAL_RUNS_SYNTH_TRAIN: usize = 240;
 /// Scenes held apart for the test: at least 200, so that one scene is half a point (issue 18).
 pub const SYNTH_TEST_SCENES: usize = 200;
 /// The share of the synthetic training scenes that validates (epoch choice and patience).
@@ -241,7 +239,7 @@ pub fn base_config(
             e.schedule.lr_patience = 2;
             // The real samples' runs keep the count they were trained with (it is part of their
             // fingerprint; their extra scenes are `extra_synthetic`).
-            e.data.synth.count = LABEL_STUDY_SYNTH_TRAIN + SYNTH_TEST_SCENES;
+            e.data.synth.count = REAL_RUNS_SYNTH_TRAIN + SYNTH_TEST_SCENES;
             c
         }
     };
@@ -286,7 +284,7 @@ pub fn base_config(
 
 /// Makes `d` the synthetic data set of `train_scenes` training and validation scenes (a fifth
 /// validates) and the [`SYNTH_TEST_SCENES`] held apart, generated once into `work/data`.
-pub fn synthetic_data(d: &mut DataConfig, train_scenes: usize, work: &Path) {
+fn synthetic_data(d: &mut DataConfig, train_scenes: usize, work: &Path) {
     d.synth.count = train_scenes + SYNTH_TEST_SCENES;
     d.split = SplitKind::Image;
     d.train_fraction = train_scenes as f64 / d.synth.count as f64;

@@ -17,6 +17,9 @@ pub enum Source {
     Bank { machine: Option<String>, device: String },
     /// Another device's run folder holds one.
     OtherDevice(PathBuf),
+    /// An earlier run of this plan is the same experiment (the label study's at the matrix's
+    /// size): trained once, there.
+    Earlier { dataset: DatasetKind, size_px: Option<usize>, variant: Variant, seed: u64 },
     /// Interrupted after `epochs` epochs: it continues from its `last` checkpoint.
     Resume { epochs: usize },
     /// Nothing of it yet: trained from the start.
@@ -38,7 +41,27 @@ pub struct Planned {
 /// The runs `req` selects, in training order, with where each would come from.
 pub fn plan(req: &Request) -> Result<Vec<Planned>, ReproduceError> {
     let bank = Bank::open(&req.bank)?;
-    Ok(req.specs()?.iter().map(|spec| planned(req, &bank, spec)).collect())
+    let specs = req.specs()?;
+    let mut out: Vec<Planned> = Vec::with_capacity(specs.len());
+    for (i, spec) in specs.iter().enumerate() {
+        let earlier = specs[..i].iter().zip(&out).find(|(e, p)| {
+            matches!(p.source, Source::Train | Source::Resume { .. })
+                && crate::bank::same_experiment(&e.config, &spec.config)
+        });
+        out.push(match earlier {
+            Some((_, p)) => Planned {
+                source: Source::Earlier {
+                    dataset: p.dataset,
+                    size_px: p.size_px,
+                    variant: p.variant,
+                    seed: p.seed,
+                },
+                ..planned(req, &bank, spec)
+            },
+            None => planned(req, &bank, spec),
+        });
+    }
+    Ok(out)
 }
 
 fn planned(req: &Request, bank: &Bank, spec: &RunSpec) -> Planned {
@@ -76,14 +99,20 @@ mod tests {
     use super::*;
     use crate::matrix::Budget;
 
+    /// A quick request for the synthetic runs of `variant`, its work folder and bank in `dir`.
+    fn synthetic_request(dir: &std::path::Path, variant: &str) -> Request {
+        let mut req = Request::new(Budget::Quick, "/data/cornell", "/data/jacquard");
+        req.work = dir.join("work");
+        req.bank = dir.join("runs.json");
+        req.datasets = vec!["synthetic".into()];
+        req.variants = vec![variant.into()];
+        req
+    }
+
     #[test]
     fn a_banked_run_is_planned_as_such_and_the_rest_as_training() {
         let dir = tempfile::tempdir().unwrap();
-        let mut req = Request::new(Budget::Quick, "/data/cornell", "/data/jacquard");
-        req.work = dir.path().join("work");
-        req.bank = dir.path().join("runs.json");
-        req.datasets = vec!["synthetic".into()];
-        req.variants = vec!["no-glff".into()];
+        let req = synthetic_request(dir.path(), "no-glff");
         let specs = req.specs().unwrap();
         let mut done: crate::RunResult = serde_json::from_value(serde_json::json!({
             "dataset": "synthetic", "variant": "no-glff", "seed": 1,
@@ -103,5 +132,23 @@ mod tests {
         );
         assert!(plan.iter().all(|p| p.epochs == matrix::QUICK_SYNTH_EPOCHS && p.variant == Variant::NoGlff));
         assert!(!req.work.exists(), "planning writes nothing");
+    }
+
+    #[test]
+    fn the_label_study_at_the_matrix_size_is_the_matrix_run_and_trains_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut req = synthetic_request(dir.path(), "gauss2d-labels");
+        req.label_sizes = vec![matrix::QUICK_SIZE, 224];
+        let plan = plan(&req).unwrap();
+        assert_eq!(plan.len(), 9, "3 seeds of the matrix, of the study at 112 px and at 224 px");
+        for p in &plan {
+            let want = match p.size_px {
+                Some(px) if px == matrix::QUICK_SIZE => {
+                    Source::Earlier { dataset: p.dataset, size_px: None, variant: p.variant, seed: p.seed }
+                }
+                _ => Source::Train,
+            };
+            assert_eq!(p.source, want, "{:?} at {:?}", p.variant, p.size_px);
+        }
     }
 }

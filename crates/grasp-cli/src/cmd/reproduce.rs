@@ -106,6 +106,10 @@ fn print_plan(plan: &[Planned]) -> anyhow::Result<()> {
                 0,
             ),
             Source::OtherDevice(path) => (format!("done (merged from {})", path.display()), 0),
+            Source::Earlier { dataset, size_px, variant, seed } => {
+                let size = size_px.map_or(String::new(), |px| format!(" at {px} px"));
+                (format!("the run of {dataset}{size} / {} / seed {seed} above", variant.name()), 0)
+            }
             Source::Resume { epochs } => {
                 (format!("resumes after epoch {epochs}"), p.epochs.saturating_sub(*epochs))
             }
@@ -114,11 +118,14 @@ fn print_plan(plan: &[Planned]) -> anyhow::Result<()> {
         left_epochs += left;
         println!("{}{size} / {} / seed {}: {what}", p.dataset, p.variant.name(), p.seed);
     }
-    let to_do = plan.iter().filter(|p| matches!(p.source, Source::Train | Source::Resume { .. })).count();
+    let count = |f: fn(&Source) -> bool| plan.iter().filter(|p| f(&p.source)).count();
+    let to_do = count(|s| matches!(s, Source::Train | Source::Resume { .. }));
+    let twins = count(|s| matches!(s, Source::Earlier { .. }));
+    let twins_text = if twins > 0 { format!(", {twins} the same as a run above") } else { String::new() };
     println!(
-        "{} runs: {} done, {to_do} to train (at most {left_epochs} epochs in all)",
+        "{} runs: {} done, {to_do} to train{twins_text} (at most {left_epochs} epochs in all)",
         plan.len(),
-        plan.len() - to_do
+        plan.len() - to_do - twins
     );
     Ok(())
 }
