@@ -3,7 +3,7 @@
 //! 224 px), the same seeds, data and schedule at every size, and whether the ranking of the three
 //! changes with the size. Its runs are the main matrix's synthetic ones at another size (since
 //! stop 29; before, the quick study trained stop 18's 240 scenes for 12 epochs, where some of its
-//! nets had not learned: 0-39 % at 96 px), so at the matrix's own size (112 px) they are the
+//! nets had not learned: 0-71 % at every size), so at the matrix's own size (112 px) they are the
 //! matrix's runs, reused from the bank, and the study's verdict is between converged nets.
 use crate::matrix::{base_config, Budget, RunResult, RunSpec, Variant};
 use crate::report::pct;
