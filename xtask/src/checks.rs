@@ -21,9 +21,11 @@ fn crate_dirs() -> Vec<String> {
 fn tch_free_crates_never_pull_in_torch() {
     for krate in TCH_FREE {
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        // Not `--offline`: on a fresh machine `cargo test -p xtask` runs before anything has
+        // downloaded the dev-dependencies, and `cargo tree` needs their manifests.
         let out = Command::new(cargo)
             .current_dir(workspace_root())
-            .args(["tree", "--offline", "-e", "normal,build,dev", "--prefix", "none", "-p", krate])
+            .args(["tree", "-e", "normal,build,dev", "--prefix", "none", "-p", krate])
             .output()
             .expect("cargo tree runs");
         assert!(
