@@ -45,6 +45,8 @@ pub enum ReproduceError {
     NoDataset(Vec<String>),
     #[error("--variants {0:?} selects no configuration")]
     NoVariant(Vec<String>),
+    #[error("--only-seeds names seed {seed}, but --seeds {seeds} trains seeds 0 to {}", seeds - 1)]
+    SeedOutOfRange { seed: u64, seeds: u64 },
     #[error("data folder {} is missing (set --cornell / --jacquard or GRASP_SHARED)", .0.display())]
     MissingData(PathBuf),
     #[error("cannot {action} {}: {source}", path.display())]

@@ -31,6 +31,9 @@ pub struct Request {
     pub datasets: Vec<String>,
     /// Only these configurations (their names); empty: all.
     pub variants: Vec<String>,
+    /// Only these seeds (each below `seeds`, which still sets the real samples' folds); empty:
+    /// all. Lets the seeds of one configuration train in parallel, one process each.
+    pub only_seeds: Vec<u64>,
     /// libtorch threads (none: libtorch's choice).
     pub threads: Option<usize>,
     /// Input sizes of the label study ([`crate::label_study`]); empty: not run.
@@ -53,6 +56,7 @@ impl Request {
             jacquard: jacquard.into(),
             datasets: Vec::new(),
             variants: Vec::new(),
+            only_seeds: Vec::new(),
             threads: None,
             label_sizes: Vec::new(),
             command: "grasp reproduce".into(),
@@ -77,6 +81,12 @@ impl Request {
             if specs.is_empty() {
                 return Err(ReproduceError::NoVariant(self.variants.clone()));
             }
+        }
+        if let Some(&seed) = self.only_seeds.iter().find(|&&s| s >= self.seeds) {
+            return Err(ReproduceError::SeedOutOfRange { seed, seeds: self.seeds });
+        }
+        if !self.only_seeds.is_empty() {
+            specs.retain(|s| self.only_seeds.contains(&s.seed));
         }
         // A size the network cannot take fails here, not after an hour of other runs.
         for spec in specs.iter().filter(|s| s.size_px.is_some()) {

@@ -47,6 +47,11 @@ pub struct Args {
     /// Only these configurations (comma separated, e.g. paper,grconvnet).
     #[arg(long, value_delimiter = ',')]
     variants: Vec<String>,
+    /// Only these seeds (comma separated, each below --seeds, which still sets the real
+    /// samples' folds), e.g. to train the seeds of one configuration in parallel, one process
+    /// each: `--seeds 3 --only-seeds 2`.
+    #[arg(long, value_delimiter = ',')]
+    only_seeds: Vec<u64>,
     /// libtorch threads (default: libtorch's choice).
     #[arg(long)]
     threads: Option<usize>,
@@ -79,6 +84,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         jacquard: args.jacquard.unwrap_or_else(|| shared_dataset("jacquard")),
         datasets: args.datasets,
         variants: args.variants,
+        only_seeds: args.only_seeds,
         threads: args.threads,
         label_sizes: args.label_sizes,
         command: std::env::var("GRASP_INVOKED_AS")

@@ -14,6 +14,7 @@ fn request(budget: Budget, device: DeviceKind) -> Request {
         jacquard: "/data/jacquard".into(),
         datasets: Vec::new(),
         variants: Vec::new(),
+        only_seeds: Vec::new(),
         threads: None,
         label_sizes: vec![224],
         command: String::new(),
@@ -40,6 +41,27 @@ fn each_budget_and_device_keeps_its_runs_in_its_own_folder() {
         assert!(f.contains(&PathBuf::from(example)), "{b:?} {d}: {:?}", &f[..3]);
         assert!(f.iter().all(|p| !quick_cpu.contains(p)), "{b:?} {d} shares a folder with quick cpu");
     }
+}
+
+#[test]
+fn only_seeds_picks_runs_without_changing_the_folds() {
+    let all = request(Budget::Quick, DeviceKind::Cpu).specs().unwrap();
+    let mut req = request(Budget::Quick, DeviceKind::Cpu);
+    req.only_seeds = vec![2];
+    let some = req.specs().unwrap();
+    assert_eq!(some.len() * 3, all.len());
+    assert!(some.iter().all(|s| s.seed == 2));
+    // Each picked run is the same experiment as in the full matrix (the real samples' fold is
+    // still 2 of 3), so a run trained alone is found again by a later full reproduction.
+    let key = |s: &RunSpec| (s.dataset.name(), s.variant.name(), s.size_px, s.seed);
+    for s in &some {
+        let twin = all.iter().find(|a| key(a) == key(s)).unwrap();
+        assert_eq!(format!("{:?}", twin.config), format!("{:?}", s.config), "{:?}", key(s));
+    }
+    assert!(some.iter().any(|s| s.config.experiment.data.fold.is_some_and(|f| f.index == 2 && f.count == 3)));
+    req.only_seeds = vec![1, 3];
+    let err = req.specs().unwrap_err().to_string();
+    assert!(err.contains("--only-seeds names seed 3") && err.contains("0 to 2"), "{err}");
 }
 
 fn tiny(dir: &Path) -> TrainConfig {
