@@ -33,7 +33,12 @@ pub fn ensure() -> Result<Libtorch> {
     if let Some(dir) = std::env::var_os("LIBTORCH") {
         let dir = PathBuf::from(dir);
         if !looks_like_libtorch(&dir) {
-            return Err(format!("LIBTORCH={} holds no lib/libtorch_cpu.so", dir.display()));
+            // A LIBTORCH the user set is theirs: never installed into, but the way out is named.
+            return Err(format!(
+                "LIBTORCH={} holds no lib/libtorch_cpu.so: point it at a libtorch folder, or unset it and xtask installs PyTorch {TORCH_VERSION} into {}",
+                dir.display(),
+                cache_dir().map_or_else(|_| "its cache".to_string(), |c| c.display().to_string())
+            ));
         }
         return Ok(Libtorch { dir });
     }
