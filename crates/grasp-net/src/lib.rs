@@ -80,7 +80,7 @@ pub use inference::{
     check_device, device_name, parse_device, parse_device_name, InferenceModel, InferenceOptions, Layout,
     Precision,
 };
-pub use loss::{multi_scale_loss, LossConfig, LossParts, ScaleTargets};
+pub use loss::{multi_scale_loss, LossConfig, LossParts, ScaleTargets, ScaleWeights};
 pub use model::{GraspModel, NetOutput, ScaleOutput};
 pub use net::{build, mult_adds, param_count, try_build, try_mult_adds};
 pub use paper::RES_BLOCKS;

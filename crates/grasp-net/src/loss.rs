@@ -37,6 +37,38 @@ pub struct LossConfig {
     /// parabola), so inference is unchanged.
     #[serde(default)]
     pub angle_ce: bool,
+    /// How the scales' losses are combined (multi-scale nets only). Absent from a configuration
+    /// file when it is the default, so the fingerprints of runs made before it existed hold.
+    #[serde(default, skip_serializing_if = "ScaleWeights::is_equal")]
+    pub scale_weights: ScaleWeights,
+}
+
+/// The weight of each output scale in the total loss; both are normalised to sum to 1.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ScaleWeights {
+    /// Every scale alike: the mean of the per-scale means (eq. 17 with each `L^s` a mean), so
+    /// the full-size output, the only one decoded, gets 1/3 of the loss.
+    #[default]
+    Equal,
+    /// Each scale by its pixel count, 16 : 4 : 1 for S, S/2, S/4: eq. 15 as the paper writes
+    /// it (a sum over the pixels of the scale) averaged by eq. 17, up to a constant factor.
+    Pixels,
+}
+
+impl ScaleWeights {
+    fn is_equal(&self) -> bool {
+        *self == Self::Equal
+    }
+
+    /// From a command line word: `equal` or `pixels`.
+    pub fn parse(text: &str) -> Option<Self> {
+        match text {
+            "equal" => Some(Self::Equal),
+            "pixels" => Some(Self::Pixels),
+            _ => None,
+        }
+    }
 }
 
 fn one() -> f64 {
@@ -45,7 +77,13 @@ fn one() -> f64 {
 
 impl Default for LossConfig {
     fn default() -> Self {
-        Self { beta: 1.0, positive_weight: 1.0, angle_weight: 1.0, angle_ce: false }
+        Self {
+            beta: 1.0,
+            positive_weight: 1.0,
+            angle_weight: 1.0,
+            angle_ce: false,
+            scale_weights: ScaleWeights::Equal,
+        }
     }
 }
 
@@ -96,10 +134,12 @@ fn value(t: &Tensor) -> f64 {
     t.detach().to_kind(Kind::Double).double_value(&[])
 }
 
-/// Per scale `L^s = SL1(quality) + SL1(angle) + SL1(width)` (each term a mean over its pixels and
-/// channels, as GR-ConvNet does, so scales of different sizes weigh the same; eq. 15 writes a sum,
-/// which only rescales), and `total = mean over the scales present` (eq. 17). Targets beyond the
-/// scales present are ignored, so one set of three-scale labels serves every configuration.
+/// Per scale `L^s = SL1(quality) + SL1(angle) + SL1(width)`, each term a mean over its pixels and
+/// channels as GR-ConvNet does, and `total` the mean of the `L^s` weighted by
+/// `cfg.scale_weights` (eq. 17). Eq. 15 writes a sum over pixels: for one scale that only
+/// rescales, but across scales it weighs each by its pixel count, which is
+/// [`ScaleWeights::Pixels`]; [`ScaleWeights::Equal`] weighs them alike. Targets beyond the scales
+/// present are ignored, so one set of three-scale labels serves every configuration.
 ///
 /// # Panics
 /// When fewer targets than output scales are given, a target's shape differs from its output, or
@@ -112,7 +152,7 @@ pub fn multi_scale_loss(out: &NetOutput, targets: &[ScaleTargets], cfg: &LossCon
         targets.len()
     );
     let (mut quality, mut angle, mut width) = (Vec::new(), Vec::new(), Vec::new());
-    let mut total: Option<Tensor> = None;
+    let mut per_scale = Vec::new();
     for (s, (o, t)) in out.scales.iter().zip(targets).enumerate() {
         let wt = pixel_weights(&t.quality, o.quality.device(), cfg.positive_weight);
         let q = smooth_l1(&o.quality, &t.quality, wt.as_ref(), cfg.beta, "quality", s);
@@ -124,14 +164,28 @@ pub fn multi_scale_loss(out: &NetOutput, targets: &[ScaleTargets], cfg: &LossCon
         quality.push(value(&q));
         angle.push(value(&a));
         width.push(value(&w));
-        let l = q + &a * cfg.angle_weight + w;
-        total = Some(match total {
-            None => l,
-            Some(acc) => acc + l,
-        });
+        per_scale.push(q + &a * cfg.angle_weight + w);
     }
-    let total = total.expect("a network output has at least one scale") / out.scales.len() as f64;
+    let total = combine_scales(out, per_scale, cfg.scale_weights);
     LossParts { total, quality, angle, width }
+}
+
+/// `Equal`: the plain mean, summed then divided as before `scale_weights` existed, so that runs
+/// made then resume bit for bit; `Pixels`: weighted by each scale's quality-map pixel count.
+fn combine_scales(out: &NetOutput, per_scale: Vec<Tensor>, how: ScaleWeights) -> Tensor {
+    let n = per_scale.len();
+    let mut it = per_scale.into_iter();
+    let first = it.next().expect("a network output has at least one scale");
+    match how {
+        ScaleWeights::Equal => it.fold(first, |acc, l| acc + l) / n as f64,
+        ScaleWeights::Pixels => {
+            let pixels: Vec<f64> =
+                out.scales.iter().map(|o| o.quality.size().iter().skip(2).product::<i64>() as f64).collect();
+            let sum: f64 = pixels.iter().sum();
+            let first = first * (pixels[0] / sum);
+            it.zip(&pixels[1..]).fold(first, |acc, (l, &p)| acc + l * (p / sum))
+        }
+    }
 }
 
 /// Mean over the pixels with a label (`target` sums to more than 0 over the classes) of

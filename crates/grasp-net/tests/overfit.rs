@@ -1,7 +1,7 @@
 //! A tiny net overfits one synthetic sample: the loss, its gradients and the optimiser connect.
 mod common;
 
-use grasp_net::{build, multi_scale_loss, LossConfig, ModelKind, NetConfig, ScaleTargets};
+use grasp_net::{build, multi_scale_loss, LossConfig, ModelKind, NetConfig, ScaleTargets, ScaleWeights};
 use tch::{nn, nn::OptimizerConfig, Device, Kind, Tensor};
 
 const SIZE: i64 = 32;
@@ -121,4 +121,38 @@ fn loss_is_zero_at_the_targets_and_uses_beta() {
         ((&diff - 0.5) * &w).sum(Kind::Float).double_value(&[]) / w.sum(Kind::Float).double_value(&[]);
     assert!(t[0].quality.gt(0.0).any().int64_value(&[]) == 1, "the labels have grasp regions");
     assert!((l5.quality[0] - expect5).abs() < 1e-5, "{} vs {expect5}", l5.quality[0]);
+}
+
+#[test]
+fn pixel_scale_weights_weigh_each_scale_by_its_pixel_count() {
+    let cfg = common::tiny(&NetConfig::paper(4));
+    let t = targets(&cfg);
+    tch::manual_seed(3);
+    let vs = nn::VarStore::new(Device::Cpu);
+    let net = build(&vs.root(), &cfg);
+    let out =
+        net.forward_t(&Tensor::rand([1, cfg.input_channels, SIZE, SIZE], (Kind::Float, Device::Cpu)), false);
+    assert_eq!(out.scales.len(), 3);
+    let equal = multi_scale_loss(&out, &t, &LossConfig::default());
+    let pixels_cfg = LossConfig { scale_weights: ScaleWeights::Pixels, ..LossConfig::default() };
+    let pixels = multi_scale_loss(&out, &t, &pixels_cfg);
+    // The per-scale parts do not depend on the weighting; the totals weigh them 1:1:1 and 16:4:1.
+    assert_eq!(equal.quality, pixels.quality);
+    let l: Vec<f64> = (0..3).map(|s| pixels.quality[s] + pixels.angle[s] + pixels.width[s]).collect();
+    let want_equal = l.iter().sum::<f64>() / 3.0;
+    let want_pixels = (16.0 * l[0] + 4.0 * l[1] + l[2]) / 21.0;
+    let (got_equal, got_pixels) = (equal.total.double_value(&[]), pixels.total.double_value(&[]));
+    assert!((got_equal - want_equal).abs() < 1e-5, "{got_equal} vs {want_equal}");
+    assert!((got_pixels - want_pixels).abs() < 1e-5, "{got_pixels} vs {want_pixels}");
+    assert!((got_pixels - got_equal).abs() > 1e-4, "the scales' losses differ, so the totals must");
+}
+
+#[test]
+fn equal_scale_weights_stay_out_of_a_configuration_file() {
+    let json = serde_json::to_string(&LossConfig::default()).unwrap();
+    assert!(!json.contains("scale_weights"), "{json}");
+    let pixels = LossConfig { scale_weights: ScaleWeights::Pixels, ..LossConfig::default() };
+    let json = serde_json::to_string(&pixels).unwrap();
+    assert!(json.contains(r#""scale_weights":"pixels""#), "{json}");
+    assert_eq!(serde_json::from_str::<LossConfig>(&json).unwrap(), pixels);
 }

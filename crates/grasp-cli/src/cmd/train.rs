@@ -77,6 +77,9 @@ pub struct Args {
     /// Lowest learning rate of the schedule.
     #[arg(long, value_name = "LR")]
     pub min_lr: Option<f64>,
+    /// Epochs without a lower validation loss before plateau cuts the learning rate.
+    #[arg(long, value_name = "N")]
+    pub lr_patience: Option<usize>,
     /// Which epoch `best` keeps: loss (lowest validation loss) or success (highest validation success).
     #[arg(long)]
     pub select_by: Option<Selection>,
@@ -93,6 +96,10 @@ pub struct Args {
     /// of smooth L1 on every pixel (`--angle-loss ce`), or the paper's smooth L1 (`l1`).
     #[arg(long, value_name = "l1|ce")]
     pub angle_loss: Option<String>,
+    /// How the multi-scale loss weighs its scales: `equal` (1:1:1, the mean of per-scale means)
+    /// or `pixels` (16:4:1 for S, S/2, S/4: the paper's eq. 15 sums over pixels).
+    #[arg(long, value_name = "equal|pixels")]
+    pub scale_loss: Option<String>,
     /// Augmentation: paper (shift, flip), anchors (quarter turns, zoom), strong (any angle, zoom
     /// 0.5-1, shift, flip), mild (any angle, zoom 0.85-1, shift, flip) or none.
     #[arg(long, value_name = "NAME")]

@@ -97,6 +97,7 @@ fn set_schedule(a: &Args, s: &mut grasp_train::Schedule) -> Result<()> {
         s.warmup_frac = v;
     }
     set(&mut s.min_lr, a.min_lr);
+    set(&mut s.lr_patience, a.lr_patience);
     set(&mut s.select_by, a.select_by);
     Ok(())
 }
@@ -130,6 +131,10 @@ fn set_loss(a: &Args, l: &mut grasp_net::LossConfig) -> Result<()> {
         Some("ce") => l.angle_ce = true,
         Some("l1") => l.angle_ce = false,
         Some(other) => anyhow::bail!("--angle-loss {other:?}: expected l1 or ce"),
+    }
+    if let Some(text) = &a.scale_loss {
+        l.scale_weights = grasp_net::ScaleWeights::parse(text)
+            .with_context(|| format!("--scale-loss {text:?}: expected equal or pixels"))?;
     }
     Ok(())
 }
