@@ -43,7 +43,7 @@ pub struct LossConfig {
     pub scale_weights: ScaleWeights,
 }
 
-/// The weight of each output scale in the total loss; both are normalised to sum to 1.
+/// The weight of each output scale in the total loss, normalised to sum to 1.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ScaleWeights {
@@ -60,13 +60,19 @@ impl ScaleWeights {
     fn is_equal(&self) -> bool {
         *self == Self::Equal
     }
+}
 
-    /// From a command line word: `equal` or `pixels`.
-    pub fn parse(text: &str) -> Option<Self> {
-        match text {
-            "equal" => Some(Self::Equal),
-            "pixels" => Some(Self::Pixels),
-            _ => None,
+impl std::str::FromStr for ScaleWeights {
+    type Err = crate::NetError;
+    fn from_str(s: &str) -> Result<Self, crate::NetError> {
+        match s.to_ascii_lowercase().as_str() {
+            "equal" => Ok(Self::Equal),
+            "pixels" => Ok(Self::Pixels),
+            _ => Err(crate::NetError::UnknownName {
+                what: "scale weighting",
+                got: s.into(),
+                expected: "equal, pixels",
+            }),
         }
     }
 }

@@ -99,7 +99,7 @@ pub struct Args {
     /// How the multi-scale loss weighs its scales: `equal` (1:1:1, the mean of per-scale means)
     /// or `pixels` (16:4:1 for S, S/2, S/4: the paper's eq. 15 sums over pixels).
     #[arg(long, value_name = "equal|pixels")]
-    pub scale_loss: Option<String>,
+    pub scale_loss: Option<grasp_net::ScaleWeights>,
     /// Augmentation: paper (shift, flip), anchors (quarter turns, zoom), strong (any angle, zoom
     /// 0.5-1, shift, flip), mild (any angle, zoom 0.85-1, shift, flip) or none.
     #[arg(long, value_name = "NAME")]

@@ -132,9 +132,6 @@ fn set_loss(a: &Args, l: &mut grasp_net::LossConfig) -> Result<()> {
         Some("l1") => l.angle_ce = false,
         Some(other) => anyhow::bail!("--angle-loss {other:?}: expected l1 or ce"),
     }
-    if let Some(text) = &a.scale_loss {
-        l.scale_weights = grasp_net::ScaleWeights::parse(text)
-            .with_context(|| format!("--scale-loss {text:?}: expected equal or pixels"))?;
-    }
+    set(&mut l.scale_weights, a.scale_loss);
     Ok(())
 }
