@@ -62,6 +62,16 @@ impl ScaleWeights {
     }
 }
 
+/// The name [`FromStr`](std::str::FromStr) takes back: `equal`, `pixels`.
+impl std::fmt::Display for ScaleWeights {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Equal => "equal",
+            Self::Pixels => "pixels",
+        })
+    }
+}
+
 impl std::str::FromStr for ScaleWeights {
     type Err = crate::NetError;
     fn from_str(s: &str) -> Result<Self, crate::NetError> {

@@ -20,6 +20,8 @@ pub struct Context {
     pub device: DeviceKind,
     pub wall_s: f64,
     pub seeds: u64,
+    /// The multi-scale loss's weighting of its scales (the multi-scale nets' runs only).
+    pub scale_loss: grasp_net::ScaleWeights,
 }
 
 pub(crate) fn pct(s: Option<Spread>) -> String {
@@ -277,7 +279,16 @@ pub fn write(
     );
     let _ = writeln!(out, "- seeds per configuration: {} (seed 0 .. {}); the split, data and schedule are the same for every seed and configuration of a data set", ctx.seeds, ctx.seeds - 1);
     let budget = ctx.budget.describe();
-    let _ = writeln!(out, "- budget: {budget}\n");
+    let weights = match ctx.scale_loss {
+        grasp_net::ScaleWeights::Equal => {
+            "each scale's mean loss, the three scales weighed alike (1 : 1 : 1)"
+        }
+        grasp_net::ScaleWeights::Pixels => {
+            "each scale by its pixel count (16 : 4 : 1 for S, S/2, S/4: eq. 15's sum over a scale's pixels)"
+        }
+    };
+    let _ = writeln!(out, "- budget: {budget}");
+    let _ = writeln!(out, "- multi-scale loss (`--scale-loss {}`): {weights}\n", ctx.scale_loss);
     let _ = writeln!(out, "| data set | input px | crop window px | epochs trained | precision | train images (real + synthetic) | test images | mean train time / run |");
     let _ = writeln!(out, "|---|---|---|---|---|---|---|---|");
     for d in DATASETS {

@@ -4,7 +4,7 @@
 use crate::bank::Bank;
 use crate::matrix::{self, Budget, CurvePoint, RunResult, RunSpec};
 use crate::{report, to_json, write_atomic, ReproduceError};
-use grasp_net::Precision;
+use grasp_net::{ModelKind, Precision, ScaleWeights};
 use grasp_train::{
     Checkpoint, DeviceKind, EvalOptions, EvalReport, EvalRequest, Silent, TrainConfig, TrainOptions,
     TrainOutcome,
@@ -38,6 +38,10 @@ pub struct Request {
     pub threads: Option<usize>,
     /// Input sizes of the label study ([`crate::label_study`]); empty: not run.
     pub label_sizes: Vec<usize>,
+    /// How the multi-scale loss weighs its scales ([`ScaleWeights`]); applies to the nets with
+    /// three outputs only, so the single-output runs (single scale, GR-ConvNet) are the same
+    /// experiments under either weighting and are trained once for both.
+    pub scale_loss: ScaleWeights,
     /// The command line the report names.
     pub command: String,
 }
@@ -59,6 +63,7 @@ impl Request {
             only_seeds: Vec::new(),
             threads: None,
             label_sizes: Vec::new(),
+            scale_loss: ScaleWeights::Equal,
             command: "grasp reproduce".into(),
         }
     }
@@ -100,6 +105,10 @@ impl Request {
     /// A run's configuration as trained: the matrix's, on this request's machine and folder.
     pub fn config(&self, spec: &RunSpec) -> TrainConfig {
         let mut cfg = spec.config.clone();
+        let net = &cfg.experiment.net;
+        if net.model == ModelKind::Paper && net.multi_scale {
+            cfg.experiment.loss.scale_weights = self.scale_loss;
+        }
         cfg.runtime.device = self.device;
         cfg.runtime.threads = self.threads;
         cfg.runtime.out = self.runs_root().join(run_dir(spec));
@@ -129,12 +138,18 @@ impl Request {
     /// layout of every run so far), any other budget or device in a folder of its own (e.g.
     /// `full-cuda`), so that a `--budget full --device cuda` reproduction never clears the CPU's
     /// runs of the same configuration names.
+    /// A scale weighting other than the default adds its name (`quick-cpu-pixels`): its runs of
+    /// the multi-scale nets are other experiments under the same folder names.
     fn runs_root(&self) -> PathBuf {
-        if self.budget == Budget::Quick && self.device == DeviceKind::Cpu {
+        let weights = match self.scale_loss {
+            ScaleWeights::Equal => String::new(),
+            w => format!("-{w}"),
+        };
+        if self.budget == Budget::Quick && self.device == DeviceKind::Cpu && weights.is_empty() {
             return self.work.clone();
         }
         let device: String = self.device.to_string().chars().filter(char::is_ascii_alphanumeric).collect();
-        self.work.join(format!("{}-{device}", self.budget.name()))
+        self.work.join(format!("{}-{device}{weights}", self.budget.name()))
     }
 }
 
@@ -203,6 +218,7 @@ pub fn reproduce(req: &Request, progress: &mut dyn FnMut(Progress)) -> Result<Pa
         device: req.device,
         wall_s: started.elapsed().as_secs_f64(),
         seeds: req.seeds,
+        scale_loss: req.scale_loss,
     };
     let (study, main): (Vec<RunResult>, Vec<RunResult>) =
         results.into_iter().partition(|r| r.size_px.is_some());

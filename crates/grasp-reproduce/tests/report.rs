@@ -10,6 +10,7 @@ fn context() -> Context {
         device: grasp_train::DeviceKind::Cpu,
         wall_s: 0.0,
         seeds: 3,
+        scale_loss: grasp_net::ScaleWeights::Equal,
     }
 }
 

@@ -59,6 +59,11 @@ pub struct Args {
     /// these input sizes (comma separated px, e.g. 112,224), and whether their ranking changes.
     #[arg(long, value_delimiter = ',', value_name = "PX")]
     label_sizes: Vec<usize>,
+    /// How the multi-scale loss weighs its three scales: `equal` (each scale's mean, alike) or
+    /// `pixels` (by pixel count, 16 : 4 : 1, the paper's eq. 15). `pixels` changes the
+    /// multi-scale nets' runs only; they live in a folder of their own (`quick-cpu-pixels`).
+    #[arg(long, default_value = "equal", value_name = "equal|pixels")]
+    scale_loss: grasp_net::ScaleWeights,
     /// Only print where each selected run would come from (its folder, the bank, another
     /// device's folder, a resume, or training from the start) and how many epochs are left to
     /// train; trains, evaluates and writes nothing.
@@ -87,6 +92,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         only_seeds: args.only_seeds,
         threads: args.threads,
         label_sizes: args.label_sizes,
+        scale_loss: args.scale_loss,
         command: std::env::var("GRASP_INVOKED_AS")
             .unwrap_or_else(|_| std::env::args().collect::<Vec<_>>().join(" ")),
     };

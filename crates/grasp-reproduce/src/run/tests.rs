@@ -17,8 +17,31 @@ fn request(budget: Budget, device: DeviceKind) -> Request {
         only_seeds: Vec::new(),
         threads: None,
         label_sizes: vec![224],
+        scale_loss: ScaleWeights::Equal,
         command: String::new(),
     }
+}
+
+#[test]
+fn pixel_scale_weights_change_the_multi_scale_runs_only_and_keep_them_apart() {
+    let equal = request(Budget::Quick, DeviceKind::Cpu);
+    let mut pixels = request(Budget::Quick, DeviceKind::Cpu);
+    pixels.scale_loss = ScaleWeights::Pixels;
+    let specs = equal.specs().unwrap();
+    let mut changed = 0;
+    for spec in &specs {
+        let (e, p) = (equal.config(spec), pixels.config(spec));
+        let multi =
+            spec.config.experiment.net.model == ModelKind::Paper && spec.config.experiment.net.multi_scale;
+        assert_eq!(p.experiment.loss.scale_weights == ScaleWeights::Pixels, multi, "{:?}", spec.variant);
+        // A single-output run is one experiment for both, so the bank serves it to either.
+        assert_eq!(matrix::fingerprint(&e) == matrix::fingerprint(&p), !multi, "{:?}", spec.variant);
+        assert_ne!(e.runtime.out, p.runtime.out, "each weighting's runs in a folder of their own");
+        changed += usize::from(multi);
+    }
+    assert!(changed > 0 && changed < specs.len(), "{changed} of {} runs", specs.len());
+    let out = pixels.config(&specs[0]).runtime.out;
+    assert!(out.starts_with("runs/reproduce/quick-cpu-pixels"), "{}", out.display());
 }
 
 #[test]
