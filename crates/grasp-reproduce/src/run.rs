@@ -4,7 +4,7 @@
 use crate::bank::Bank;
 use crate::matrix::{self, Budget, CurvePoint, RunResult, RunSpec};
 use crate::{report, to_json, write_atomic, ReproduceError};
-use grasp_net::{ModelKind, Precision, ScaleWeights};
+use grasp_net::{Precision, ScaleWeights};
 use grasp_train::{
     Checkpoint, DeviceKind, EvalOptions, EvalReport, EvalRequest, Silent, TrainConfig, TrainOptions,
     TrainOutcome,
@@ -105,8 +105,7 @@ impl Request {
     /// A run's configuration as trained: the matrix's, on this request's machine and folder.
     pub fn config(&self, spec: &RunSpec) -> TrainConfig {
         let mut cfg = spec.config.clone();
-        let net = &cfg.experiment.net;
-        if net.model == ModelKind::Paper && net.multi_scale {
+        if cfg.experiment.net.num_scales() > 1 {
             cfg.experiment.loss.scale_weights = self.scale_loss;
         }
         cfg.runtime.device = self.device;
@@ -138,6 +137,7 @@ impl Request {
     /// layout of every run so far), any other budget or device in a folder of its own (e.g.
     /// `full-cuda`), so that a `--budget full --device cuda` reproduction never clears the CPU's
     /// runs of the same configuration names.
+    ///
     /// A scale weighting other than the default adds its name (`quick-cpu-pixels`): its runs of
     /// the multi-scale nets are other experiments under the same folder names.
     fn runs_root(&self) -> PathBuf {

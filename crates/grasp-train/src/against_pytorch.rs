@@ -223,17 +223,52 @@ pub fn interleave(
     Ok(ms)
 }
 
-/// The CPU as `/proc/cpuinfo` names it, with its bf16 flags (the figures depend on both).
+/// The CPU as `/proc/cpuinfo` names it, with its family, model and bf16 flags (the figures
+/// depend on all three: a virtual machine's "AMD EPYC" is a Zen 1 at family 23 model 1 and a
+/// Zen 3 at family 25, 3-5x apart in training speed).
 pub fn cpu_name() -> String {
-    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
-    let model = info
-        .lines()
-        .find_map(|l| l.strip_prefix("model name").and_then(|r| r.split_once(':')).map(|(_, v)| v.trim()))
-        .unwrap_or("unknown CPU");
-    let flags = grasp_net::cpu_bf16_flags(&info);
+    cpu_name_from(&std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default())
+}
+
+/// [`cpu_name`] from the text of a `/proc/cpuinfo`; fields it lacks are left out.
+pub fn cpu_name_from(cpuinfo: &str) -> String {
+    // The first processor's fields: every core of a machine reports the same.
+    let field = |key: &str| {
+        cpuinfo.lines().find_map(|l| {
+            let (k, v) = l.split_once(':')?;
+            (k.trim() == key).then(|| v.trim())
+        })
+    };
+    let model = field("model name").unwrap_or("unknown CPU");
+    let mut tags = Vec::new();
+    if let (Some(family), Some(number)) = (field("cpu family"), field("model")) {
+        tags.push(format!("family {family} model {number}"));
+    }
+    let flags = grasp_net::cpu_bf16_flags(cpuinfo);
     if flags.is_empty() {
-        format!("{model} (no bf16 flags)")
+        tags.push("no bf16 flags".into());
     } else {
-        format!("{model} ({})", flags.join(", "))
+        tags.extend(flags);
+    }
+    format!("{model} ({})", tags.join(", "))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cpu_name_from;
+
+    #[test]
+    fn the_cpu_name_tells_apart_chips_that_share_a_model_name() {
+        let info = |family: u32, bf16: &str| {
+            format!(
+                "processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: {family}\nmodel\t\t: 1\n\
+                 model name\t: AMD EPYC\nflags\t\t: fpu avx2 fma{bf16}\n\nprocessor\t: 1\n"
+            )
+        };
+        assert_eq!(cpu_name_from(&info(23, "")), "AMD EPYC (family 23 model 1, no bf16 flags)");
+        assert_eq!(cpu_name_from(&info(25, " avx512_bf16")), "AMD EPYC (family 25 model 1, avx512_bf16)");
+        assert_ne!(cpu_name_from(&info(23, "")), cpu_name_from(&info(25, "")));
+        // Nothing readable (no /proc, another OS) still names something.
+        assert_eq!(cpu_name_from(""), "unknown CPU (no bf16 flags)");
     }
 }

@@ -31,8 +31,7 @@ fn pixel_scale_weights_change_the_multi_scale_runs_only_and_keep_them_apart() {
     let mut changed = 0;
     for spec in &specs {
         let (e, p) = (equal.config(spec), pixels.config(spec));
-        let multi =
-            spec.config.experiment.net.model == ModelKind::Paper && spec.config.experiment.net.multi_scale;
+        let multi = spec.config.experiment.net.num_scales() > 1;
         assert_eq!(p.experiment.loss.scale_weights == ScaleWeights::Pixels, multi, "{:?}", spec.variant);
         // A single-output run is one experiment for both, so the bank serves it to either.
         assert_eq!(matrix::fingerprint(&e) == matrix::fingerprint(&p), !multi, "{:?}", spec.variant);
