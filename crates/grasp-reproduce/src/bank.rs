@@ -212,6 +212,25 @@ mod tests {
     }
 
     #[test]
+    fn every_figure_comes_back_from_the_bank_to_the_last_bit() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("runs.json");
+        let (first, second) = (spec(Variant::Paper, 0), spec(Variant::Paper, 1));
+        let mut run = result(&first, &first.config, 0.87);
+        // A time the default float parser read back one ulp off (as 27.79924581000001).
+        run.eval.ms_per_image = 27.799245810000006;
+        Bank::open(&path).unwrap().add(&run).unwrap();
+        let written = std::fs::read_to_string(&path).unwrap();
+        // Adding another run reads the first back and writes it again: it must not move.
+        Bank::open(&path).unwrap().add(&result(&second, &second.config, 0.8)).unwrap();
+        let bank = Bank::open(&path).unwrap();
+        let back = bank.runs().iter().find(|r| r.seed == 0).unwrap();
+        assert_eq!(back.eval.ms_per_image.to_bits(), run.eval.ms_per_image.to_bits());
+        let again = std::fs::read_to_string(&path).unwrap();
+        assert!(again.contains("27.799245810000006") && written.contains("27.799245810000006"), "{again}");
+    }
+
+    #[test]
     fn a_damaged_bank_is_an_error_naming_the_file_and_line() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("runs.json");
