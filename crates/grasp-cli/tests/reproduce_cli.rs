@@ -28,11 +28,13 @@ fn help_lists_every_flag_and_both_budgets() {
         "--label-sizes",
         "--bank",
         "--plan",
+        "--scale-loss",
     ] {
         assert!(out.contains(flag), "--help lacks {flag}: {out}");
     }
     assert!(out.contains("possible values: quick, full"), "{out}");
     assert!(out.contains("[default: quick]"), "{out}");
+    assert!(out.contains("[default: pixels]"), "the paper's weighting is the default: {out}");
 }
 
 #[test]

@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+mod convergence;
 mod provenance;
 use provenance::{code_version, utc_now};
 pub(crate) use provenance::{machine, merged_runs};
@@ -230,10 +231,11 @@ fn setup_row(out: &mut String, results: &[RunResult], d: DatasetKind) {
         let early = rs.iter().filter(|r| r.stopped_early).count();
         match c.experiment.schedule.stop_patience {
             Some(p) => format!(
-                "{mean:.1} of at most {} (patience {p}{}; {early} of {} runs converged before the cap)",
+                "{mean:.1} of at most {} (patience {p}{}; {early} of {} runs converged before the cap{})",
                 c.experiment.schedule.epochs,
                 c.experiment.schedule.stop_min_epochs.map_or(String::new(), |m| format!(", from epoch {m}")),
-                rs.len()
+                rs.len(),
+                convergence::at_cap_note(&rs, p),
             ),
             None => c.experiment.schedule.epochs.to_string(),
         }

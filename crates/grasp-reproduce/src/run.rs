@@ -63,7 +63,7 @@ impl Request {
             only_seeds: Vec::new(),
             threads: None,
             label_sizes: Vec::new(),
-            scale_loss: ScaleWeights::Equal,
+            scale_loss: ScaleWeights::Pixels,
             command: "grasp reproduce".into(),
         }
     }

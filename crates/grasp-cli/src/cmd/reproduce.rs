@@ -59,10 +59,11 @@ pub struct Args {
     /// these input sizes (comma separated px, e.g. 112,224), and whether their ranking changes.
     #[arg(long, value_delimiter = ',', value_name = "PX")]
     label_sizes: Vec<usize>,
-    /// How the multi-scale loss weighs its three scales: `equal` (each scale's mean, alike) or
-    /// `pixels` (by pixel count, 16 : 4 : 1, the paper's eq. 15). `pixels` changes the
-    /// multi-scale nets' runs only; they live in a folder of their own (`quick-cpu-pixels`).
-    #[arg(long, default_value = "equal", value_name = "equal|pixels")]
+    /// How the multi-scale loss weighs its three scales: `pixels` (by pixel count, 16 : 4 : 1,
+    /// the paper's eq. 15; their runs live in a folder of their own, `quick-cpu-pixels`) or
+    /// `equal` (each scale's mean, alike: the matrix before stop 37). The two differ in the
+    /// multi-scale nets' runs only; single scale and GR-ConvNet are the same runs under both.
+    #[arg(long, default_value = "pixels", value_name = "pixels|equal")]
     scale_loss: grasp_net::ScaleWeights,
     /// Only print where each selected run would come from (its folder, the bank, another
     /// device's folder, a resume, or training from the start) and how many epochs are left to
