@@ -27,7 +27,10 @@ fn code_version_in(cwd: &Path, dir: &Path) -> String {
         return grasp_train::checkpoint::code_version();
     };
     let exclude = format!(":(exclude){}", dir.display());
-    match git(&["status", "--porcelain", "--untracked-files=no", "--", ".", &exclude]) {
+    let status = ["status", "--porcelain", "--untracked-files=no", "--", "."];
+    // Git refuses to exclude a folder outside the repository; such a report cannot dirty it.
+    let changes = git(&[&status[..], &[exclude.as_str()]].concat()).or_else(|| git(&status));
+    match changes {
         Some(changes) if changes.is_empty() => head,
         _ => format!("{head}-dirty"),
     }
@@ -131,6 +134,8 @@ mod tests {
         let (cwd, dir) = (repo.path(), Path::new("results"));
         let head = code_version_in(cwd, dir);
         assert!(!head.is_empty() && !head.ends_with("-dirty"), "{head}");
+        let elsewhere = tempfile::tempdir().unwrap();
+        assert_eq!(code_version_in(cwd, elsewhere.path()), head, "a report outside the repository");
         std::fs::write(repo.path().join("results/README.md"), "new").unwrap();
         assert_eq!(code_version_in(cwd, dir), head, "the report's own folder is not the code");
         std::fs::write(repo.path().join("code.rs"), "fn b() {}").unwrap();
