@@ -95,7 +95,7 @@ pub(crate) fn merged_runs<'a>(
                         format!("{data} `{}` {s} {}", v.name(), seeds.join(", "))
                     })
                     .collect();
-                format!("on {origin} ({count} runs): {}", runs.join("; "))
+                format!("on {origin} ({count} run{}): {}", if *count == 1 { "" } else { "s" }, runs.join("; "))
             })
             .collect();
         format!(

@@ -196,7 +196,7 @@ fn a_finished_run_of_the_same_experiment_on_another_device_is_merged_and_marked(
     let here = report::machine();
     assert_eq!(done.machine.as_deref(), Some(here.as_str()), "a run records its machine");
     let line = report::merged_runs(&[done.clone(), gpu], DeviceKind::Cpu, &here).unwrap();
-    assert!(line.contains(&format!("on {here}, cuda, fp32 (1 runs): synthetic `paper` seed 0")), "{line}");
+    assert!(line.contains(&format!("on {here}, cuda, fp32 (1 run): synthetic `paper` seed 0")), "{line}");
     assert_eq!(report::merged_runs(std::slice::from_ref(&done), DeviceKind::Cpu, &here), None);
     let unrecorded = RunResult { machine: None, ..done };
     let seed1 = RunResult { seed: 1, ..unrecorded.clone() };
