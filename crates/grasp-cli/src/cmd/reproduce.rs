@@ -79,7 +79,20 @@ fn shared_dataset(name: &str) -> PathBuf {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let req = Request {
+    let plan_only = args.plan;
+    let req = request(args);
+    if plan_only {
+        return print_plan(&grasp_reproduce::plan(&req)?);
+    }
+    let readme = grasp_reproduce::reproduce(&req, &mut print_progress)?;
+    println!("report: {}", readme.display());
+    Ok(())
+}
+
+/// The request the arguments ask for. Its defaults are clap's, written beside each flag for
+/// `--help`; a test holds them equal to [`Request::new`]'s, the library's defaults.
+fn request(args: Args) -> Request {
+    Request {
         budget: args.budget,
         device: args.device,
         out: args.out,
@@ -96,13 +109,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         scale_loss: args.scale_loss,
         command: std::env::var("GRASP_INVOKED_AS")
             .unwrap_or_else(|_| std::env::args().collect::<Vec<_>>().join(" ")),
-    };
-    if args.plan {
-        return print_plan(&grasp_reproduce::plan(&req)?);
     }
-    let readme = grasp_reproduce::reproduce(&req, &mut print_progress)?;
-    println!("report: {}", readme.display());
-    Ok(())
 }
 
 fn print_plan(plan: &[Planned]) -> anyhow::Result<()> {
@@ -164,5 +171,33 @@ fn print_progress(p: Progress) {
         Progress::Resuming { checkpoint, epochs } => {
             eprintln!("  resuming {} after {epochs} epochs", checkpoint.display())
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    #[test]
+    fn the_flags_defaults_are_the_librarys() {
+        let cli = request(Cli::try_parse_from(["grasp-reproduce"]).unwrap().args);
+        let lib = Request::new(cli.budget, shared_dataset("cornell"), shared_dataset("jacquard"));
+        assert_eq!(cli.budget, Budget::Quick);
+        assert_eq!(
+            (cli.device, &cli.out, &cli.work, &cli.bank, cli.seeds, cli.threads, cli.scale_loss),
+            (lib.device, &lib.out, &lib.work, &lib.bank, lib.seeds, lib.threads, lib.scale_loss),
+        );
+        assert_eq!((&cli.cornell, &cli.jacquard), (&lib.cornell, &lib.jacquard));
+        assert_eq!(
+            (&cli.datasets, &cli.variants, &cli.only_seeds, &cli.label_sizes),
+            (&lib.datasets, &lib.variants, &lib.only_seeds, &lib.label_sizes),
+        );
     }
 }

@@ -10,11 +10,7 @@ pub(super) fn late_gain_points(r: &RunResult, window: usize) -> Option<f64> {
     let last = r.curve.iter().map(|p| p.epoch).max()?;
     let cut = last.checked_sub(window).filter(|&c| c > 0)?;
     let best = |within: &dyn Fn(usize) -> bool| {
-        r.curve
-            .iter()
-            .filter(|p| within(p.epoch))
-            .filter_map(|p| p.val_success)
-            .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
+        r.curve.iter().filter(|p| within(p.epoch)).filter_map(|p| p.val_success).reduce(f64::max)
     };
     Some(100.0 * (best(&|e| e > cut)? - best(&|e| e <= cut)?))
 }
