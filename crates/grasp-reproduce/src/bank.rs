@@ -116,26 +116,13 @@ mod tests {
             .unwrap()
     }
 
-    /// A finished run of `cfg` as `result.json` holds it (its evaluation a synthetic run's of
-    /// stop 21, its success rate set to `success`).
+    /// A finished run of `cfg` as `result.json` holds it, its success rate set to `success`.
     fn result(spec: &RunSpec, cfg: &TrainConfig, success: f64) -> RunResult {
-        let mut eval: grasp_train::EvalReport =
-            serde_json::from_str(include_str!("../tests/fixtures/eval_report.json")).unwrap();
-        eval.summary.success_rate = success;
-        RunResult {
-            dataset: spec.dataset,
-            variant: spec.variant,
-            seed: spec.seed,
-            fingerprint: matrix::fingerprint(cfg),
-            best_guess: Some(eval.clone()),
-            eval,
-            size_px: spec.size_px,
-            machine: Some("test CPU".into()),
-            train_wall_s: 1.0,
-            epochs: 24,
-            stopped_early: false,
-            curve: Vec::new(),
-        }
+        let mut run = crate::test_support::run_result(spec.dataset, spec.variant, spec.seed, success);
+        run.fingerprint = matrix::fingerprint(cfg);
+        run.size_px = spec.size_px;
+        run.machine = Some("test CPU".into());
+        run
     }
 
     #[test]

@@ -47,21 +47,59 @@ pub fn label_runs(budget: Budget, seeds: u64, sizes: &[usize], work: &Path) -> V
     out
 }
 
-/// The label modes at one size ranked by success at J > 0.25 (decoder of training), best first,
-/// with whether each step down is larger than the seeds' spread.
-fn ranking(at: &[RunResult]) -> Option<(Vec<Variant>, String)> {
+/// The label modes at one size with their success at J > 0.25 (decoder of training), best first.
+type Ranked = Vec<(Variant, stats::Spread)>;
+
+/// The label modes at one size ranked by success at J > 0.25 (decoder of training), best first
+/// (`None` unless all three have a result there).
+fn ranking(at: &[RunResult]) -> Option<Ranked> {
     let pick = stats::success(Decoder::Default);
-    let mut scored: Vec<(Variant, stats::Spread)> = LABEL_VARIANTS
+    let mut scored: Ranked = LABEL_VARIANTS
         .iter()
         .map(|&v| stats::metric(at, DatasetKind::Synthetic, v, &pick).map(|s| (v, s)))
         .collect::<Option<_>>()?;
     scored.sort_by(|a, b| b.1.mean.total_cmp(&a.1.mean));
+    Some(scored)
+}
+
+/// A ranking as text, with whether each step down is larger than the seeds' spread.
+fn ranking_text(scored: &Ranked) -> String {
     let mut text = format!("`{}` {}", scored[0].0.name(), pct(Some(scored[0].1)));
     for w in scored.windows(2) {
         let sep = if compare(&w[0].1, &w[1].1) == Verdict::Higher { " > " } else { " ≈ " };
         let _ = write!(text, "{sep}`{}` {}", w[1].0.name(), pct(Some(w[1].1)));
     }
-    Some((scored.iter().map(|s| s.0).collect(), text))
+    text
+}
+
+/// Whether the ranking changes between sizes. A change counts only where two label modes swap
+/// places by more than the seeds' spread at both sizes (each side with two seeds at least: one
+/// seed has no spread); a swap of the means within the spread is told apart from it.
+fn across_sizes(rankings: &[Ranked]) -> String {
+    let order = |r: &Ranked| r.iter().map(|(v, _)| *v).collect::<Vec<_>>();
+    match rankings {
+        [] | [_] => return "not measurable: fewer than two sizes have all three label modes".into(),
+        [first, rest @ ..] if rest.iter().all(|r| order(r) == order(first)) => {
+            return "the same order at every size".into()
+        }
+        _ => {}
+    }
+    let spread = |r: &Ranked, v: Variant| r.iter().find(|(w, _)| *w == v).map(|(_, s)| *s);
+    let clearly_above = |r: &Ranked, u: Variant, v: Variant| match (spread(r, u), spread(r, v)) {
+        (Some(a), Some(b)) => a.n >= 2 && b.n >= 2 && compare(&a, &b) == Verdict::Higher,
+        _ => false,
+    };
+    let swapped = LABEL_VARIANTS.iter().any(|&u| {
+        LABEL_VARIANTS.iter().any(|&v| {
+            rankings.iter().any(|a| clearly_above(a, u, v)) && rankings.iter().any(|b| clearly_above(b, v, u))
+        })
+    });
+    if swapped {
+        "the order changes with the input size, beyond the seeds' spread".into()
+    } else {
+        "the means' order changes with the input size, but within the seeds' spread: not distinguishable"
+            .into()
+    }
 }
 
 /// The report's section: per size the three label modes and their ranking, then whether it
@@ -103,16 +141,13 @@ pub(crate) fn section(out: &mut String, study: &[RunResult]) {
         }
     }
     let _ = writeln!(out);
-    for (size, (_, text)) in &rankings {
-        let _ = writeln!(out, "- {size} px: {text}");
+    for (size, r) in &rankings {
+        let _ = writeln!(out, "- {size} px: {}", ranking_text(r));
     }
-    let orders: Vec<&Vec<Variant>> = rankings.iter().map(|(_, (order, _))| order).collect();
-    let verdict = match orders.as_slice() {
-        [] | [_] => "not measurable: fewer than two sizes have all three label modes".to_string(),
-        [first, rest @ ..] if rest.iter().all(|o| o == first) => "the same order at every size".to_string(),
-        _ => "the order changes with the input size".to_string(),
-    };
-    let _ = writeln!(out, "- **Ranking across sizes: {verdict}** (by the means; read the spread above).\n");
+    let ranked: Vec<Ranked> = rankings.into_iter().map(|(_, r)| r).collect();
+    let verdict = across_sizes(&ranked);
+    let _ =
+        writeln!(out, "- **Ranking across sizes: {verdict}** (by the means and the seeds' spread above).\n");
 }
 
 #[cfg(test)]
@@ -141,5 +176,44 @@ mod tests {
             assert_eq!(crate::fingerprint(&twin.config) == crate::fingerprint(&r.config), same_size);
         }
         assert!(runs.iter().any(|r| r.size_px == Some(crate::matrix::QUICK_SIZE)));
+    }
+
+    /// The study's runs at `size_px`: per label mode (paper, binary, 2-D Gaussian) its seeds'
+    /// success rates.
+    fn at(size_px: usize, rates: [&[f64]; 3]) -> Vec<RunResult> {
+        let mut out = Vec::new();
+        for (v, seeds) in LABEL_VARIANTS.into_iter().zip(rates) {
+            for (seed, &rate) in seeds.iter().enumerate() {
+                let mut r = crate::test_support::run_result(DatasetKind::Synthetic, v, seed as u64, rate);
+                r.size_px = Some(size_px);
+                out.push(r);
+            }
+        }
+        out
+    }
+
+    fn verdict(study: &[RunResult]) -> String {
+        let mut out = String::new();
+        section(&mut out, study);
+        let line = out.lines().find(|l| l.contains("Ranking across sizes")).unwrap();
+        line.to_string()
+    }
+
+    #[test]
+    fn a_swap_counts_only_beyond_the_spread_and_with_two_seeds_a_side() {
+        let small = at(112, [&[0.80, 0.81, 0.79], &[0.70, 0.71, 0.69], &[0.60, 0.61, 0.59]]);
+        let same = [small.clone(), at(224, [&[0.90, 0.91, 0.89], &[0.80, 0.81, 0.79], &[0.5, 0.5, 0.5]])];
+        assert!(verdict(&same.concat()).contains("the same order at every size"));
+        let clear = [small.clone(), at(224, [&[0.70, 0.71, 0.69], &[0.80, 0.81, 0.79], &[0.5, 0.5, 0.5]])];
+        assert!(verdict(&clear.concat()).contains("changes with the input size, beyond the seeds' spread"));
+        // paper and binary swap means at 224 px, but there by less than their spread
+        let noisy = [small.clone(), at(224, [&[0.70, 0.90, 0.80], &[0.85, 0.75, 0.83], &[0.5, 0.5, 0.5]])];
+        assert!(verdict(&noisy.concat()).contains("within the seeds' spread: not distinguishable"));
+        // one seed a mode at 224 px: no spread, so no clear swap
+        let one_seed = [small.clone(), at(224, [&[0.70], &[0.80], &[0.5]])];
+        assert!(verdict(&one_seed.concat()).contains("not distinguishable"));
+        // 224 px without the 2-D Gaussian runs: one size ranked only
+        let partial = [small, at(224, [&[0.70], &[0.80], &[]])];
+        assert!(verdict(&partial.concat()).contains("not measurable"));
     }
 }

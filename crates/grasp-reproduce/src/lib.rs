@@ -23,6 +23,8 @@ mod plan;
 mod report;
 mod run;
 mod stats;
+#[cfg(test)]
+mod test_support;
 
 pub use bank::Bank;
 pub use matrix::{base_config, fingerprint, runs, Budget, CurvePoint, RunResult, RunSpec, Variant, DATASETS};

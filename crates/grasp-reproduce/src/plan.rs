@@ -114,14 +114,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let req = synthetic_request(dir.path(), "no-glff");
         let specs = req.specs().unwrap();
-        let mut done: crate::RunResult = serde_json::from_value(serde_json::json!({
-            "dataset": "synthetic", "variant": "no-glff", "seed": 1,
-            "fingerprint": matrix::fingerprint(&req.config(&specs[1])),
-            "eval": serde_json::from_str::<serde_json::Value>(include_str!("../tests/fixtures/eval_report.json")).unwrap(),
-            "train_wall_s": 1.0, "epochs": 24,
-        }))
-        .unwrap();
-        done.best_guess = Some(done.eval.clone());
+        let mut done = crate::test_support::run_result(DatasetKind::Synthetic, Variant::NoGlff, 1, 0.8);
+        done.fingerprint = matrix::fingerprint(&req.config(&specs[1]));
         Bank::open(&req.bank).unwrap().add(&done).unwrap();
 
         let plan = plan(&req).unwrap();

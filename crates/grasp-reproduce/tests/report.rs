@@ -55,7 +55,7 @@ fn the_report_of_the_committed_results_has_every_section_plot_and_paper_figure()
 
 /// The label study's section: the committed synthetic label runs copied as a "96 px" and a
 /// "112 px" study give the same order at both sizes; with the 112 px `paper` copies' successes
-/// zeroed the order changes.
+/// zeroed the means' order changes within the spread, and beyond it when the 96 px ones are 100 %.
 #[test]
 fn the_label_study_says_whether_the_ranking_changes_with_the_size() {
     let json = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/results/results.json");
@@ -82,15 +82,30 @@ fn the_label_study_says_whether_the_ranking_changes_with_the_size() {
     assert!(text.contains("**Ranking across sizes: the same order at every size**"));
     assert!(dir.path().join("label_study.json").is_file());
 
-    let worse: Vec<RunResult> = study
-        .into_iter()
-        .map(|mut r| {
-            if r.variant == grasp_reproduce::Variant::Paper && r.size_px == Some(112) {
-                r.eval.summary.success_rate = -1.0;
-            }
-            r
-        })
-        .collect();
+    // The 112 px `paper` copies at 0 %: below `binary-labels` there, which is within the
+    // seeds' spread of it at 96 px: the means' order changes, not beyond the spread.
+    let set_paper = |study: &[RunResult], px: usize, rate: f64| -> Vec<RunResult> {
+        study
+            .iter()
+            .cloned()
+            .map(|mut r| {
+                if r.variant == grasp_reproduce::Variant::Paper && r.size_px == Some(px) {
+                    r.eval.summary.success_rate = rate;
+                }
+                r
+            })
+            .collect()
+    };
+    let worse = set_paper(&study, 112, -1.0);
     let text = std::fs::read_to_string(write_report(dir.path(), &results, &worse, &ctx).unwrap()).unwrap();
-    assert!(text.contains("**Ranking across sizes: the order changes with the input size**"), "{text}");
+    assert!(text.contains("**Ranking across sizes: the means' order changes with the input size, but within the seeds' spread: not distinguishable**"), "{text}");
+    // and the 96 px ones at 100 %: above every other mode there, below them at 112 px.
+    let swapped = set_paper(&worse, 96, 1.0);
+    let text = std::fs::read_to_string(write_report(dir.path(), &results, &swapped, &ctx).unwrap()).unwrap();
+    assert!(
+        text.contains(
+            "**Ranking across sizes: the order changes with the input size, beyond the seeds' spread**"
+        ),
+        "{text}"
+    );
 }

@@ -34,15 +34,12 @@ pub(super) fn at_cap_note(runs: &[&RunResult], patience: usize) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::matrix::CurvePoint;
+    use crate::matrix::{CurvePoint, Variant};
+    use grasp_train::DatasetKind;
 
     fn run(vals: &[f64], stopped_early: bool) -> RunResult {
-        let mut r: RunResult = serde_json::from_value(serde_json::json!({
-            "dataset": "synthetic", "variant": "paper", "seed": 0, "fingerprint": "{}",
-            "eval": serde_json::from_str::<serde_json::Value>(include_str!("../../tests/fixtures/eval_report.json")).unwrap(),
-            "train_wall_s": 1.0, "epochs": vals.len(),
-        }))
-        .unwrap();
+        let mut r = crate::test_support::run_result(DatasetKind::Synthetic, Variant::Paper, 0, 0.8);
+        r.epochs = vals.len();
         r.stopped_early = stopped_early;
         r.curve = vals
             .iter()
