@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The CUDA checks as one prepared run, for a machine with an NVIDIA GPU whose python3 has
 # PyTorch 2.11 (the `grasp` binary is built elsewhere against the same libtorch, e.g. by
-# `cargo xtask build`, and stripped to travel):
+# any `cargo xtask` command, as target/release/grasp, and stripped to travel):
 #   1. `grasp doctor` and the libraries the binary resolves there;
 #   2. `grasp bench-infer --device cuda` of both nets at 224 px (bf16 and fp32);
 #   3. the label study at 224 px (issue 18, item 4): `grasp reproduce --device cuda` of the paper
