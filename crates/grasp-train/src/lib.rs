@@ -45,6 +45,7 @@ mod config;
 pub mod cv;
 pub mod data;
 pub mod engine;
+mod epoch;
 mod error;
 pub mod eval;
 mod fsutil;
