@@ -62,11 +62,17 @@ fn ranking(at: &[RunResult]) -> Option<Ranked> {
     Some(scored)
 }
 
+/// Whether `a` is above `b` by more than the seeds' spread, each with two seeds at least (one
+/// seed has no spread to judge by).
+fn clearly_above(a: &stats::Spread, b: &stats::Spread) -> bool {
+    a.n >= 2 && b.n >= 2 && compare(a, b) == Verdict::Higher
+}
+
 /// A ranking as text, with whether each step down is larger than the seeds' spread.
 fn ranking_text(scored: &Ranked) -> String {
     let mut text = format!("`{}` {}", scored[0].0.name(), pct(Some(scored[0].1)));
     for w in scored.windows(2) {
-        let sep = if compare(&w[0].1, &w[1].1) == Verdict::Higher { " > " } else { " ≈ " };
+        let sep = if clearly_above(&w[0].1, &w[1].1) { " > " } else { " ≈ " };
         let _ = write!(text, "{sep}`{}` {}", w[1].0.name(), pct(Some(w[1].1)));
     }
     text
@@ -85,14 +91,14 @@ fn across_sizes(rankings: &[Ranked]) -> String {
         _ => {}
     }
     let spread = |r: &Ranked, v: Variant| r.iter().find(|(w, _)| *w == v).map(|(_, s)| *s);
-    let clearly_above = |r: &Ranked, u: Variant, v: Variant| match (spread(r, u), spread(r, v)) {
-        (Some(a), Some(b)) => a.n >= 2 && b.n >= 2 && compare(&a, &b) == Verdict::Higher,
+    let above = |r: &Ranked, u: Variant, v: Variant| match (spread(r, u), spread(r, v)) {
+        (Some(a), Some(b)) => clearly_above(&a, &b),
         _ => false,
     };
     let swapped = LABEL_VARIANTS.iter().any(|&u| {
-        LABEL_VARIANTS.iter().any(|&v| {
-            rankings.iter().any(|a| clearly_above(a, u, v)) && rankings.iter().any(|b| clearly_above(b, v, u))
-        })
+        LABEL_VARIANTS
+            .iter()
+            .any(|&v| rankings.iter().any(|a| above(a, u, v)) && rankings.iter().any(|b| above(b, v, u)))
     });
     if swapped {
         "the order changes with the input size, beyond the seeds' spread".into()
@@ -212,6 +218,10 @@ mod tests {
         // one seed a mode at 224 px: no spread, so no clear swap
         let one_seed = [small.clone(), at(224, [&[0.70], &[0.80], &[0.5]])];
         assert!(verdict(&one_seed.concat()).contains("not distinguishable"));
+        let mut text = String::new();
+        section(&mut text, &one_seed.concat());
+        assert!(text.contains("- 224 px: `binary-labels` 80.0 ± 0.0 ≈ `paper` 70.0 ± 0.0 ≈"), "{text}");
+        assert!(text.contains("- 112 px: `paper` 80.0 ± 1.0 > `binary-labels` 70.0 ± 1.0 >"), "{text}");
         // 224 px without the 2-D Gaussian runs: one size ranked only
         let partial = [small, at(224, [&[0.70], &[0.80], &[]])];
         assert!(verdict(&partial.concat()).contains("not measurable"));
