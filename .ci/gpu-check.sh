@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The CUDA checks as one prepared run, for a machine with an NVIDIA GPU whose python3 has
-# PyTorch 2.11 (the `grasp` binary is built elsewhere against the same libtorch, e.g. by
+# The CUDA checks (CI has no GPU) as one prepared run, for a machine with an NVIDIA GPU whose
+# python3 has PyTorch 2.11 (the `grasp` binary is built elsewhere against the same libtorch, e.g. by
 # any `cargo xtask` command, as target/release/grasp, and stripped to travel):
 #   1. `grasp doctor` and the libraries the binary resolves there;
 #   2. `grasp bench-infer --device cuda` of both nets at 224 px (bf16 and fp32);
@@ -12,7 +12,7 @@
 # Back home, `tar -xzf runs.tar.gz -C WORK` and `grasp reproduce --label-sizes 112,224 --work WORK`
 # merge the finished CUDA runs beside the CPU ones, marked as made on CUDA.
 #
-# usage: OUT=/tmp/out GRASP_BIN=target/gpu/grasp DEADLINE_S=500 scripts/gpu-check.sh
+# usage: OUT=/tmp/out GRASP_BIN=target/gpu/grasp DEADLINE_S=500 .ci/gpu-check.sh
 # (TORCH_DIR: another torch folder than python3's; WORK: the runs' folder; SKIP_BENCH=1: no step 2)
 set -u
 bin=${GRASP_BIN:-target/release/grasp}
