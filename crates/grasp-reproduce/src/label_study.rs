@@ -220,7 +220,10 @@ mod tests {
         assert!(verdict(&one_seed.concat()).contains("not distinguishable"));
         let mut text = String::new();
         section(&mut text, &one_seed.concat());
-        assert!(text.contains("- 224 px: `binary-labels` 80.0 ± 0.0 ≈ `paper` 70.0 ± 0.0 ≈"), "{text}");
+        assert!(
+            text.contains("- 224 px: `binary-labels` 80.0 (one run) ≈ `paper` 70.0 (one run) ≈"),
+            "{text}"
+        );
         assert!(text.contains("- 112 px: `paper` 80.0 ± 1.0 > `binary-labels` 70.0 ± 1.0 >"), "{text}");
         // 224 px without the 2-D Gaussian runs: one size ranked only
         let partial = [small, at(224, [&[0.70], &[0.80], &[]])];

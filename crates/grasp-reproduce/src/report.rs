@@ -25,8 +25,14 @@ pub struct Context {
     pub scale_loss: grasp_net::ScaleWeights,
 }
 
+/// A rate in % with its seeds' spread; a single run has no spread, so it says so rather than
+/// print "± 0.0", which would read as a measured agreement of seeds.
 pub(crate) fn pct(s: Option<Spread>) -> String {
-    s.map_or("–".into(), |s| format!("{:.1} ± {:.1}", 100.0 * s.mean, 100.0 * s.std))
+    match s {
+        None => "–".into(),
+        Some(s) if s.n == 1 => format!("{:.1} (one run)", 100.0 * s.mean),
+        Some(s) => format!("{:.1} ± {:.1}", 100.0 * s.mean, 100.0 * s.std),
+    }
 }
 
 pub(crate) fn on_dataset(results: &[RunResult], d: DatasetKind) -> Vec<&RunResult> {
@@ -296,7 +302,7 @@ pub fn write(
     for d in DATASETS {
         setup_row(&mut out, results, d);
     }
-    let _ = writeln!(out, "\nRates are success rates in % (mean ± standard deviation over seeds; on the real samples the seeds are also the folds of the cross-validation, so the spread there includes which images were tested) on the held-apart test images; `J > t` at θ < 30°, `θ < a°` at J > 0.25 (SPEC.md's sweeps). With few test images one image is a large step: read the spread.\n");
+    let _ = writeln!(out, "\nRates are success rates in % (mean ± standard deviation over seeds, or \"(one run)\" where a single seed ran; on the real samples the seeds are also the folds of the cross-validation, so the spread there includes which images were tested) on the held-apart test images; `J > t` at θ < 30°, `θ < a°` at J > 0.25 (SPEC.md's sweeps). With few test images one image is a large step: read the spread.\n");
     let _ = writeln!(out, "Configurations:\n");
     for v in Variant::ALL {
         let _ = writeln!(out, "- `{}`: {}", v.name(), v.describe());

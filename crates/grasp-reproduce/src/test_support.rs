@@ -4,7 +4,7 @@ use crate::matrix::{RunResult, Variant};
 use grasp_train::{DatasetKind, EvalReport};
 
 /// The fixture's evaluation with its success rate (J > 0.25) set to `success`.
-pub(crate) fn eval_report(success: f64) -> EvalReport {
+fn eval_report(success: f64) -> EvalReport {
     let mut eval: EvalReport =
         serde_json::from_str(include_str!("../tests/fixtures/eval_report.json")).unwrap();
     eval.summary.success_rate = success;

@@ -82,7 +82,7 @@ fn the_label_study_says_whether_the_ranking_changes_with_the_size() {
     assert!(text.contains("**Ranking across sizes: the same order at every size**"));
     assert!(dir.path().join("label_study.json").is_file());
 
-    // The 112 px `paper` copies at 0 %: below `binary-labels` there, which is within the
+    // The 112 px `paper` copies at -100 % (below any rate): below `binary-labels` there, which is within the
     // seeds' spread of it at 96 px: the means' order changes, not beyond the spread.
     let set_paper = |study: &[RunResult], px: usize, rate: f64| -> Vec<RunResult> {
         study
