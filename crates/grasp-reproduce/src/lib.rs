@@ -21,6 +21,7 @@ mod matrix;
 mod paper;
 mod plan;
 mod report;
+mod request;
 mod run;
 mod stats;
 #[cfg(test)]

@@ -26,6 +26,13 @@ pub enum Source {
     Train,
 }
 
+impl Source {
+    /// Whether the run is done (its folder, the bank, another device): nothing left to train.
+    pub fn is_finished(&self) -> bool {
+        matches!(self, Source::Folder | Source::Bank { .. } | Source::OtherDevice(_))
+    }
+}
+
 /// One run of the plan.
 #[derive(Clone, Debug)]
 pub struct Planned {

@@ -23,6 +23,8 @@ pub struct Context {
     pub seeds: u64,
     /// The multi-scale loss's weighting of its scales (the multi-scale nets' runs only).
     pub scale_loss: grasp_net::ScaleWeights,
+    /// The selected runs not finished anywhere (`--report-only`), named in the report.
+    pub unfinished: Vec<crate::Planned>,
 }
 
 /// A rate in % with its seeds' spread; a single run has no spread, so it says so rather than
@@ -276,6 +278,9 @@ pub fn write(
         ctx.device
     );
     if let Some(line) = merged_runs(results.iter().chain(study), ctx.device, &machine()) {
+        let _ = writeln!(out, "{line}");
+    }
+    if let Some(line) = provenance::unfinished_runs(&ctx.unfinished, results.len() + study.len()) {
         let _ = writeln!(out, "{line}");
     }
     let _ = writeln!(

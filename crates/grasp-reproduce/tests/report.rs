@@ -11,6 +11,7 @@ fn context() -> Context {
         wall_s: 0.0,
         seeds: 3,
         scale_loss: grasp_net::ScaleWeights::Equal,
+        unfinished: Vec::new(),
     }
 }
 

@@ -70,6 +70,11 @@ pub struct Args {
     /// train; trains, evaluates and writes nothing.
     #[arg(long)]
     plan: bool,
+    /// Train nothing: write the report from the runs already finished (their folders, the
+    /// bank, another device's folders) and name in it the selected runs that are not, with how
+    /// far each got; e.g. a report of a matrix that several sessions are still training.
+    #[arg(long, conflicts_with = "plan")]
+    report_only: bool,
 }
 
 fn shared_dataset(name: &str) -> PathBuf {
@@ -107,6 +112,7 @@ fn request(args: Args) -> Request {
         threads: args.threads,
         label_sizes: args.label_sizes,
         scale_loss: args.scale_loss,
+        report_only: args.report_only,
         command: std::env::var("GRASP_INVOKED_AS")
             .unwrap_or_else(|_| std::env::args().collect::<Vec<_>>().join(" ")),
     }
@@ -171,6 +177,7 @@ fn print_progress(p: Progress) {
         Progress::Resuming { checkpoint, epochs } => {
             eprintln!("  resuming {} after {epochs} epochs", checkpoint.display())
         }
+        Progress::Unfinished => eprintln!("  not finished: left out of the report (--report-only)"),
     }
 }
 
@@ -194,10 +201,18 @@ mod tests {
             (cli.device, &cli.out, &cli.work, &cli.bank, cli.seeds, cli.threads, cli.scale_loss),
             (lib.device, &lib.out, &lib.work, &lib.bank, lib.seeds, lib.threads, lib.scale_loss),
         );
+        assert_eq!(cli.report_only, lib.report_only);
         assert_eq!((&cli.cornell, &cli.jacquard), (&lib.cornell, &lib.jacquard));
         assert_eq!(
             (&cli.datasets, &cli.variants, &cli.only_seeds, &cli.label_sizes),
             (&lib.datasets, &lib.variants, &lib.only_seeds, &lib.label_sizes),
         );
+    }
+
+    #[test]
+    fn report_only_and_plan_exclude_each_other() {
+        let parsed = Cli::try_parse_from(["grasp-reproduce", "--plan", "--report-only"]);
+        assert!(parsed.is_err());
+        assert!(request(Cli::try_parse_from(["grasp-reproduce", "--report-only"]).unwrap().args).report_only);
     }
 }

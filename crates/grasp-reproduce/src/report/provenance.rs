@@ -1,6 +1,8 @@
 //! Where and when the report and its runs were made: the code version, the machine, the date,
-//! and which runs came from elsewhere (another machine, device or precision).
+//! which runs came from elsewhere (another machine, device or precision) and which are not
+//! finished yet.
 use crate::matrix::{RunResult, Variant};
+use crate::{Planned, Source};
 use grasp_train::DeviceKind;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -105,6 +107,32 @@ pub(crate) fn merged_runs<'a>(
     })
 }
 
+/// The report's line on the selected runs that are not finished (`--report-only`): each with
+/// how far it got, so a reader sees what the tables do not rest on yet. `None` when all are.
+pub(super) fn unfinished_runs(unfinished: &[Planned], finished: usize) -> Option<String> {
+    if unfinished.is_empty() {
+        return None;
+    }
+    let runs: Vec<String> = unfinished
+        .iter()
+        .map(|p| {
+            let state = match &p.source {
+                Source::Resume { epochs } => format!("{epochs} of at most {} epochs trained", p.epochs),
+                Source::Earlier { .. } => "the same experiment as a run above".to_string(),
+                _ => "not started".to_string(),
+            };
+            let size = p.size_px.map_or(String::new(), |px| format!(" at {px} px"));
+            format!("{}{size} / `{}` / seed {} ({state})", p.dataset, p.variant.name(), p.seed)
+        })
+        .collect();
+    Some(format!(
+        "- not finished, so not in this report (`--report-only` trains nothing): {} of the {} selected runs, the tables and verdicts resting on the other {finished}: {}",
+        unfinished.len(),
+        unfinished.len() + finished,
+        runs.join(", ")
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -140,5 +168,30 @@ mod tests {
         assert_eq!(code_version_in(cwd, dir), head, "the report's own folder is not the code");
         std::fs::write(repo.path().join("code.rs"), "fn b() {}").unwrap();
         assert_eq!(code_version_in(cwd, dir), format!("{head}-dirty"));
+    }
+
+    #[test]
+    fn unfinished_runs_are_named_with_how_far_each_got() {
+        let planned = |seed, source| Planned {
+            dataset: grasp_train::DatasetKind::Synthetic,
+            size_px: Some(224),
+            variant: Variant::Paper,
+            seed,
+            epochs: 24,
+            source,
+        };
+        assert_eq!(unfinished_runs(&[], 5), None);
+        let line =
+            unfinished_runs(&[planned(0, Source::Resume { epochs: 13 }), planned(1, Source::Train)], 5)
+                .unwrap();
+        assert!(
+            line.contains("2 of the 7 selected runs, the tables and verdicts resting on the other 5"),
+            "{line}"
+        );
+        assert!(
+            line.contains("synthetic at 224 px / `paper` / seed 0 (13 of at most 24 epochs trained)"),
+            "{line}"
+        );
+        assert!(line.contains("synthetic at 224 px / `paper` / seed 1 (not started)"), "{line}");
     }
 }

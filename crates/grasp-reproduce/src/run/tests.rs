@@ -1,5 +1,8 @@
 //! Where runs live, resuming, and merging runs of another device.
 use super::*;
+use crate::matrix::Budget;
+use crate::request::run_dir;
+use grasp_net::ScaleWeights;
 use grasp_train::{BatchProgress, DatasetKind, SynthSpec, TrainObserver};
 
 fn request(budget: Budget, device: DeviceKind) -> Request {
@@ -18,6 +21,7 @@ fn request(budget: Budget, device: DeviceKind) -> Request {
         threads: None,
         label_sizes: vec![224],
         scale_loss: ScaleWeights::Equal,
+        report_only: false,
         command: String::new(),
     }
 }
@@ -222,4 +226,33 @@ fn the_other_devices_of_the_same_budget_are_looked_in_and_nothing_else() {
     assert_eq!(req.elsewhere(spec), [work.path().join(&tail)], "the CPU's runs, not its own");
     req.budget = Budget::Full;
     assert!(req.elsewhere(spec).is_empty(), "{:?}", req.elsewhere(spec));
+}
+
+#[test]
+fn report_only_trains_nothing_and_names_the_runs_it_left_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut req = request(Budget::Quick, DeviceKind::Cpu);
+    (req.work, req.bank, req.out) =
+        (dir.path().join("work"), dir.path().join("runs.json"), dir.path().join("out"));
+    (req.cornell, req.jacquard) = (dir.path().to_path_buf(), dir.path().to_path_buf());
+    (req.datasets, req.variants, req.label_sizes) =
+        (vec!["synthetic".into()], vec!["paper".into()], Vec::new());
+    req.report_only = true;
+    let specs = req.specs().unwrap();
+    assert_eq!(specs.len(), 3);
+    let mut bank = Bank::open(&req.bank).unwrap();
+    for spec in &specs[..2] {
+        let mut done = crate::test_support::run_result(DatasetKind::Synthetic, spec.variant, spec.seed, 0.8);
+        done.fingerprint = matrix::fingerprint(&req.config(spec));
+        bank.add(&done).unwrap();
+    }
+    let mut left_out = 0;
+    let readme = reproduce(&req, &mut |p| left_out += matches!(p, Progress::Unfinished) as usize).unwrap();
+    assert_eq!(left_out, 1);
+    assert!(!req.work.exists(), "nothing trained");
+    let text = std::fs::read_to_string(readme).unwrap();
+    assert!(text.contains("1 of the 3 selected runs, the tables and verdicts resting on the other 2: synthetic / `paper` / seed 2 (not started)"), "{text}");
+    let reported: Vec<RunResult> =
+        serde_json::from_slice(&std::fs::read(req.out.join("results.json")).unwrap()).unwrap();
+    assert_eq!(reported.iter().map(|r| r.seed).collect::<Vec<_>>(), [0, 1]);
 }
