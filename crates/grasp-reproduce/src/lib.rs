@@ -32,7 +32,8 @@ pub use matrix::{base_config, fingerprint, runs, Budget, CurvePoint, RunResult, 
 pub use paper::{PaperFigure, PAPER_FIGURES};
 pub use plan::{plan, Planned, Source};
 pub use report::{write as write_report, Context};
-pub use run::{reproduce, Progress, Request};
+pub use request::Request;
+pub use run::{reproduce, Progress};
 pub use stats::{compare, Decoder, Spread, Verdict};
 
 use std::path::{Path, PathBuf};

@@ -33,7 +33,7 @@ const fn fig(
     PaperFigure { dataset, variant, jaccard, split, rate, source }
 }
 
-/// "Ours" of the paper is our `paper` configuration; Kumra et al. [22] is GR-ConvNet.
+/// "Ours" of the paper is our `paper` configuration; Kumra et al. \[22\] is GR-ConvNet.
 pub const PAPER_FIGURES: [PaperFigure; 7] = [
     fig(DatasetKind::Cornell, Variant::Paper, "0.25", "image-wise", 0.990, "table I"),
     fig(DatasetKind::Cornell, Variant::Paper, "0.25", "object-wise", 0.983, "table I"),

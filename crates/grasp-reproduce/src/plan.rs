@@ -3,7 +3,8 @@
 //! for a quarter of an hour) sees what is left before it starts.
 use crate::bank::Bank;
 use crate::matrix::{self, RunSpec, Variant};
-use crate::run::{merge_from, read_result, resumable, Request};
+use crate::request::Request;
+use crate::run::{merge_from, read_result, resumable};
 use crate::ReproduceError;
 use grasp_train::DatasetKind;
 use std::path::PathBuf;

@@ -15,7 +15,7 @@ pub struct Request {
     pub out: PathBuf,
     /// Where the training runs go (kept, so a rerun continues).
     pub work: PathBuf,
-    /// Every finished run, read for runs to reuse and added to after each ([`Bank`]).
+    /// Every finished run, read for runs to reuse and added to after each ([`crate::Bank`]).
     pub bank: PathBuf,
     /// Seeds per configuration (at least one; three for a spread).
     pub seeds: u64,

@@ -3,7 +3,7 @@
 //! continues where it stopped.
 use crate::bank::Bank;
 use crate::matrix::{self, CurvePoint, RunResult, RunSpec};
-pub use crate::request::Request;
+use crate::request::Request;
 use crate::{report, to_json, write_atomic, ReproduceError};
 use grasp_net::Precision;
 use grasp_train::{
