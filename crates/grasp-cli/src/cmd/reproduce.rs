@@ -151,7 +151,7 @@ fn print_plan(plan: &[Planned]) -> anyhow::Result<()> {
     println!(
         "{} runs: {} done, {to_do} to train{twins_text} (at most {left_epochs} epochs in all)",
         plan.len(),
-        plan.len() - to_do - twins
+        count(Source::is_finished)
     );
     Ok(())
 }

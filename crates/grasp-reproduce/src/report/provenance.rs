@@ -118,7 +118,7 @@ pub(super) fn unfinished_runs(unfinished: &[Planned], finished: usize) -> Option
         .map(|p| {
             let state = match &p.source {
                 Source::Resume { epochs } => format!("{epochs} of at most {} epochs trained", p.epochs),
-                Source::Earlier { .. } => "the same experiment as a run above".to_string(),
+                Source::Earlier { .. } => "the same experiment as another run named here".to_string(),
                 _ => "not started".to_string(),
             };
             let size = p.size_px.map_or(String::new(), |px| format!(" at {px} px"));
