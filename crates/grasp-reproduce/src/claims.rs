@@ -12,6 +12,7 @@ fn word(v: Verdict) -> &'static str {
         Verdict::Higher => "higher, by more than the spread",
         Verdict::Lower => "lower, by more than the spread",
         Verdict::WithinSpread => "within the spread",
+        Verdict::OneRun => "one run on a side: not counted",
     }
 }
 
@@ -39,7 +40,9 @@ fn cmp_line(
     ))
 }
 
-fn verdict(vs: &[Verdict]) -> &'static str {
+/// A data set's verdict from its comparisons; those with a single run on a side do not count.
+fn verdict(all: &[Verdict]) -> &'static str {
+    let vs: Vec<Verdict> = all.iter().copied().filter(|v| *v != Verdict::OneRun).collect();
     if vs.is_empty() {
         "not measurable here"
     } else if vs.iter().all(|v| *v == Verdict::Higher) {
@@ -49,7 +52,7 @@ fn verdict(vs: &[Verdict]) -> &'static str {
     } else if vs.contains(&Verdict::Higher) {
         "partly reproduced"
     } else {
-        "not distinguishable at this budget (every difference is within the seeds' spread)"
+        "not distinguishable at this budget (every difference counted is within the seeds' spread)"
     }
 }
 
@@ -133,7 +136,7 @@ fn claim(out: &mut String, results: &[RunResult], comparisons: &[Comparison]) {
 pub(crate) fn claims(out: &mut String, results: &[RunResult]) {
     use Variant::*;
     let _ = writeln!(out, "## The claims\n");
-    let _ = writeln!(out, "A difference counts only when the two means differ by more than the sum of their standard deviations over seeds. A claim is *reproduced* on a data set when every comparison listed goes its way by more than the spread, *not reproduced* when one goes the other way by more than the spread, *partly reproduced* when some go its way and the rest are within the spread. Each comparison is made twice: with the decoder of training (a peak must exceed 0.2, as in GR-ConvNet's evaluation, so a net whose quality map is still faint finds no grasp; the column *no grasp found* counts those images) and with every image's best peak (where the net points, however faint).\n");
+    let _ = writeln!(out, "A difference counts only when the two means differ by more than the sum of their standard deviations over seeds, each side with two runs at least (a comparison with a single run on a side is listed but not counted: one run has no spread). A claim is *reproduced* on a data set when every comparison listed goes its way by more than the spread, *not reproduced* when one goes the other way by more than the spread, *partly reproduced* when some go its way and the rest are within the spread. Each comparison is made twice: with the decoder of training (a peak must exceed 0.2, as in GR-ConvNet's evaluation, so a net whose quality map is still faint finds no grasp; the column *no grasp found* counts those images) and with every image's best peak (where the net points, however faint).\n");
 
     let _ =
         writeln!(out, "### 1. Gaussian-guided labels keep accuracy as the thresholds tighten (fig. 9, 10)\n");
@@ -177,5 +180,7 @@ mod tests {
         assert_eq!(verdict(&[Higher, WithinSpread]), "partly reproduced");
         assert!(verdict(&[WithinSpread]).starts_with("not distinguishable"));
         assert_eq!(verdict(&[]), "not measurable here");
+        assert_eq!(verdict(&[Higher, OneRun]), "reproduced");
+        assert_eq!(verdict(&[OneRun, OneRun]), "not measurable here");
     }
 }

@@ -62,10 +62,9 @@ fn ranking(at: &[RunResult]) -> Option<Ranked> {
     Some(scored)
 }
 
-/// Whether `a` is above `b` by more than the seeds' spread, each with two seeds at least (one
-/// seed has no spread to judge by).
+/// Whether `a` is above `b` by more than the seeds' spread (`compare` wants two seeds a side).
 fn clearly_above(a: &stats::Spread, b: &stats::Spread) -> bool {
-    a.n >= 2 && b.n >= 2 && compare(a, b) == Verdict::Higher
+    compare(a, b) == Verdict::Higher
 }
 
 /// A ranking as text, with whether each step down is larger than the seeds' spread.

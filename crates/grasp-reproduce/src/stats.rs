@@ -39,11 +39,18 @@ pub enum Verdict {
     Lower,
     /// The difference is within the seeds' spread.
     WithinSpread,
+    /// One side has a single run: it has no spread, so the difference cannot be judged.
+    OneRun,
 }
 
+/// Whether `a` differs from `b` by more than the sum of their standard deviations over seeds.
+/// Each side needs two runs at least: a single run's zero deviation is no measured agreement of
+/// seeds, and would let any difference count.
 pub fn compare(a: &Spread, b: &Spread) -> Verdict {
     let d = a.mean - b.mean;
-    if d.abs() <= a.std + b.std || d == 0.0 {
+    if a.n < 2 || b.n < 2 {
+        Verdict::OneRun
+    } else if d.abs() <= a.std + b.std || d == 0.0 {
         Verdict::WithinSpread
     } else if d > 0.0 {
         Verdict::Higher
@@ -166,6 +173,15 @@ mod tests {
         let c = Spread::of(&[0.50, 0.52, 0.54]).unwrap();
         assert_eq!(compare(&a, &c), Verdict::Higher);
         assert_eq!(compare(&c, &a), Verdict::Lower);
+    }
+
+    #[test]
+    fn a_single_run_on_either_side_is_not_judged() {
+        let many = Spread::of(&[0.20, 0.19, 0.21]).unwrap();
+        let one = Spread::of(&[1.0]).unwrap();
+        assert_eq!(compare(&many, &one), Verdict::OneRun);
+        assert_eq!(compare(&one, &many), Verdict::OneRun);
+        assert_eq!(compare(&one, &one), Verdict::OneRun);
     }
 
     #[test]
