@@ -183,4 +183,29 @@ mod tests {
         assert_eq!(verdict(&[Higher, OneRun]), "reproduced");
         assert_eq!(verdict(&[OneRun, OneRun]), "not measurable here");
     }
+
+    /// The module claim with `no-dcn` trained once: its comparison is listed, marked, and left out
+    /// of the verdict, which then rests on `no-glff` alone (three seeds far below `paper`'s).
+    #[test]
+    fn a_comparison_with_one_run_is_listed_but_not_counted() {
+        use crate::test_support::run_result;
+        let d = DatasetKind::Synthetic;
+        let mut results: Vec<RunResult> =
+            (0..3).map(|s| run_result(d, Variant::Paper, s, 0.80 + 0.01 * s as f64)).collect();
+        results.push(run_result(d, Variant::NoDcn, 0, 0.10));
+        let only_dcn = [Comparison { other: Variant::NoDcn, label: "success", pick: at_default }];
+        let mut out = String::new();
+        claim(&mut out, &results, &only_dcn);
+        assert!(out.contains("vs `no-dcn` 10.0 (one run) (one run on a side: not counted)"), "{out}");
+        assert!(out.contains("verdict: **not measurable here**"), "{out}");
+
+        results.extend((0..3).map(|s| run_result(d, Variant::NoGlff, s, 0.50 + 0.01 * s as f64)));
+        let both = [
+            Comparison { other: Variant::NoDcn, label: "success", pick: at_default },
+            Comparison { other: Variant::NoGlff, label: "success", pick: at_default },
+        ];
+        let mut out = String::new();
+        claim(&mut out, &results, &both);
+        assert!(out.contains("verdict: **reproduced**"), "{out}");
+    }
 }
