@@ -6,8 +6,9 @@
 //! nets had not learned: 0-71 % at every size), so at the matrix's own size (112 px) they are the
 //! matrix's runs, reused from the bank, and the study's verdict is between converged nets.
 use crate::matrix::{base_config, Budget, RunResult, RunSpec, Variant};
-use crate::report::pct;
+use crate::report::{convergence, curves_png, mean_curve, pct};
 use crate::stats::{self, compare, Decoder, Verdict};
+use crate::ReproduceError;
 use grasp_train::DatasetKind;
 use grasp_train::TrainConfig;
 use std::fmt::Write as _;
@@ -107,45 +108,73 @@ fn across_sizes(rankings: &[Ranked]) -> String {
     }
 }
 
-/// The report's section: per size the three label modes and their ranking, then whether it
-/// changes (`study`: the study's results).
-pub(crate) fn section(out: &mut String, study: &[RunResult]) {
+/// The epochs each run trained, by seed, and how it ended: "18 (patience), 24 (cap)".
+fn epochs_text(runs: &[&RunResult]) -> String {
+    let mut runs = runs.to_vec();
+    runs.sort_by_key(|r| r.seed);
+    let each: Vec<String> = runs
+        .iter()
+        .map(|r| format!("{} ({})", r.epochs, if r.stopped_early { "patience" } else { "cap" }))
+        .collect();
+    if each.is_empty() {
+        "–".into()
+    } else {
+        each.join(", ")
+    }
+}
+
+/// The report's section: per size the three label modes, their epochs and ranking, the learning
+/// curves (`label_study_learning_curves.png` in `dir`), then whether the ranking changes (`study`:
+/// the study's results).
+pub(crate) fn section(out: &mut String, dir: &Path, study: &[RunResult]) -> Result<(), ReproduceError> {
     let _ = writeln!(out, "## The label claim at other input sizes\n");
     if study.is_empty() {
         let _ = writeln!(out, "Not run in this invocation: `--label-sizes 112,224` compares the paper net's three label modes on the synthetic scenes at those sizes (9 runs a size, the main matrix's at another size: at 112 px its own runs; 224 px is about 4x the time of 112 px).\n");
-        return;
+        return Ok(());
     }
-    let _ = writeln!(out, "The paper net with each label mode on the synthetic scenes; the same data, seeds and schedule at every size (the same 224 px window, resampled; the main matrix's synthetic data, schedule and 200 test scenes, so at the matrix's size the runs are its own). Ranked by success at J > 0.25 (decoder of training): `>` a step larger than the seeds' spread, `≈` within it.\n");
+    let _ = writeln!(out, "The paper net with each label mode on the synthetic scenes; the same data, seeds and schedule at every size (the same 224 px window, resampled; the main matrix's synthetic data, schedule and 200 test scenes, so at the matrix's size the runs are its own). Ranked by success at J > 0.25 (decoder of training): `>` a step larger than the seeds' spread, `≈` within it. *Epochs* are each seed's, ended by patience or at the cap.\n");
     let mut sizes: Vec<usize> = study.iter().filter_map(|r| r.size_px).collect();
     sizes.sort_unstable();
     sizes.dedup();
-    let _ = writeln!(out, "| input px | configuration | J > 0.25 | J > 0.45 | θ < 10° | runs |");
-    let _ = writeln!(out, "|---|---|---|---|---|---|");
+    let _ = writeln!(out, "| input px | configuration | J > 0.25 | J > 0.45 | θ < 10° | runs | epochs |");
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|");
     let mut rankings = Vec::new();
-    for size in sizes {
+    let mut curves = Vec::new();
+    for &size in &sizes {
         let at: Vec<RunResult> = study.iter().filter(|r| r.size_px == Some(size)).cloned().collect();
         for v in LABEL_VARIANTS {
             let m = |pick: &dyn Fn(&RunResult) -> Option<f64>| {
                 pct(stats::metric(&at, DatasetKind::Synthetic, v, pick))
             };
-            let runs = at.iter().filter(|r| r.variant == v).count();
+            let runs: Vec<&RunResult> = at.iter().filter(|r| r.variant == v).collect();
             let (j25, j45) =
                 (stats::jaccard(Decoder::Default, "0.25"), stats::jaccard(Decoder::Default, "0.45"));
             let a10 = stats::angle(Decoder::Default, "10");
             let _ = writeln!(
                 out,
-                "| {size} | `{}` | {} | {} | {} | {runs} |",
+                "| {size} | `{}` | {} | {} | {} | {} | {} |",
                 v.name(),
                 m(&j25),
                 m(&j45),
-                m(&a10)
+                m(&a10),
+                runs.len(),
+                epochs_text(&runs)
             );
+            curves.push((format!("{size} px {}", v.name()), mean_curve(&runs)));
         }
         if let Some(r) = ranking(&at) {
             rankings.push((size, r));
         }
     }
     let _ = writeln!(out);
+    if curves.iter().any(|(_, pts)| !pts.is_empty()) {
+        let path = dir.join("label_study_learning_curves.png");
+        curves_png(&path, "label study: validation success after each epoch (mean over seeds)", curves)?;
+        let _ = writeln!(out, "![label_study_learning_curves.png](label_study_learning_curves.png)\n");
+    }
+    for &size in &sizes {
+        let _ = writeln!(out, "- convergence at {size} px: {}", convergence_text(study, size));
+    }
     for (size, r) in &rankings {
         let _ = writeln!(out, "- {size} px: {}", ranking_text(r));
     }
@@ -153,6 +182,16 @@ pub(crate) fn section(out: &mut String, study: &[RunResult]) {
     let verdict = across_sizes(&ranked);
     let _ =
         writeln!(out, "- **Ranking across sizes: {verdict}** (by the means and the seeds' spread above).\n");
+    Ok(())
+}
+
+/// "N of M runs ended by patience" at one size, with how much the runs at the cap still gained.
+fn convergence_text(study: &[RunResult], size: usize) -> String {
+    let at: Vec<&RunResult> = study.iter().filter(|r| r.size_px == Some(size)).collect();
+    let early = at.iter().filter(|r| r.stopped_early).count();
+    let patience = at.first().and_then(|r| r.config()).and_then(|c| c.experiment.schedule.stop_patience);
+    let note = patience.map_or(String::new(), |p| convergence::at_cap_note(&at, p));
+    format!("{early} of {} runs ended by patience{note}", at.len())
 }
 
 #[cfg(test)]
@@ -197,9 +236,16 @@ mod tests {
         out
     }
 
-    fn verdict(study: &[RunResult]) -> String {
+    /// The section's text (its plot into a temporary folder).
+    fn text(study: &[RunResult]) -> String {
+        let dir = tempfile::tempdir().unwrap();
         let mut out = String::new();
-        section(&mut out, study);
+        section(&mut out, dir.path(), study).unwrap();
+        out
+    }
+
+    fn verdict(study: &[RunResult]) -> String {
+        let out = text(study);
         let line = out.lines().find(|l| l.contains("Ranking across sizes")).unwrap();
         line.to_string()
     }
@@ -217,8 +263,7 @@ mod tests {
         // one seed a mode at 224 px: no spread, so no clear swap
         let one_seed = [small.clone(), at(224, [&[0.70], &[0.80], &[0.5]])];
         assert!(verdict(&one_seed.concat()).contains("not distinguishable"));
-        let mut text = String::new();
-        section(&mut text, &one_seed.concat());
+        let text = text(&one_seed.concat());
         assert!(
             text.contains("- 224 px: `binary-labels` 80.0 (one run) ≈ `paper` 70.0 (one run) ≈"),
             "{text}"
@@ -227,5 +272,33 @@ mod tests {
         // 224 px without the 2-D Gaussian runs: one size ranked only
         let partial = [small, at(224, [&[0.70], &[0.80], &[]])];
         assert!(verdict(&partial.concat()).contains("not measurable"));
+    }
+
+    /// Each run's epochs and how it ended are in the table, the curves plotted, and the runs at the
+    /// cap say how much they still gained.
+    #[test]
+    fn the_section_shows_each_runs_epochs_and_the_learning_curves() {
+        let mut study = at(224, [&[0.8, 0.82], &[0.7], &[]]);
+        for (r, (epochs, early)) in study.iter_mut().zip([(18, true), (24, false), (20, true)]) {
+            r.epochs = epochs;
+            r.stopped_early = early;
+            r.curve = (1..=epochs)
+                .map(|e| crate::matrix::CurvePoint {
+                    epoch: e,
+                    val_success: Some(0.5 + 0.01 * e as f64),
+                    train_loss: 0.0,
+                })
+                .collect();
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let mut out = String::new();
+        section(&mut out, dir.path(), &study).unwrap();
+        assert!(out.contains("| 2 | 18 (patience), 24 (cap) |\n| 224 | `binary-labels` |"), "{out}");
+        assert!(out.contains("| 1 | 20 (patience) |"), "{out}");
+        assert!(out.contains("| 224 | `gauss2d-labels` | – | – | – | 0 | – |"), "{out}");
+        assert!(out.contains("![label_study_learning_curves.png](label_study_learning_curves.png)"));
+        assert!(dir.path().join("label_study_learning_curves.png").is_file());
+        // `run_result`'s fingerprint holds no configuration, so no patience to judge the cap by
+        assert!(out.contains("- convergence at 224 px: 2 of 3 runs ended by patience\n"), "{out}");
     }
 }

@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-mod convergence;
+pub(crate) mod convergence;
 mod provenance;
 use provenance::{code_version, utc_now};
 pub(crate) use provenance::{machine, merged_runs};
@@ -168,31 +168,44 @@ fn plots_for(
     Ok(vec![jp, ap, bp])
 }
 
-/// The learning curves of a data set: validation success after each epoch, per configuration
-/// the mean over the runs that trained that epoch (a converged run stops early).
+/// Validation success after each epoch, the mean over the `runs` that trained that epoch (a
+/// converged run stops early); epochs on the x axis, for [`plots::sweep_plot`].
+pub(crate) fn mean_curve(runs: &[&RunResult]) -> Vec<(f64, f64)> {
+    let last = runs.iter().flat_map(|r| r.curve.iter().map(|p| p.epoch)).max().unwrap_or(0);
+    (1..=last)
+        .filter_map(|e| {
+            let at: Vec<f64> = runs
+                .iter()
+                .filter_map(|r| r.curve.iter().find(|p| p.epoch == e).and_then(|p| p.val_success))
+                .collect();
+            (!at.is_empty()).then(|| (e as f64, at.iter().sum::<f64>() / at.len() as f64))
+        })
+        .collect()
+}
+
+/// A learning-curve plot of `series` (name, [`mean_curve`]) at `path`, series without a point left out.
+pub(crate) fn curves_png(
+    path: &Path,
+    title: &str,
+    series: Vec<(String, Vec<(f64, f64)>)>,
+) -> Result<(), ReproduceError> {
+    let series: Vec<_> = series.into_iter().filter(|(_, pts)| !pts.is_empty()).collect();
+    plots::sweep_plot(path, title, "epoch", &series, false)
+        .map_err(|e| ReproduceError::train("plotting", path, e))
+}
+
+/// The learning curves of a data set: per configuration its runs' [`mean_curve`].
 fn curves_plot(dir: &Path, results: &[RunResult], d: DatasetKind) -> Result<PathBuf, ReproduceError> {
-    let series: Vec<(String, Vec<(f64, f64)>)> = Variant::ALL
+    let series = Variant::ALL
         .iter()
         .map(|&v| {
             let runs: Vec<&RunResult> = results.iter().filter(|r| r.dataset == d && r.variant == v).collect();
-            let last = runs.iter().flat_map(|r| r.curve.iter().map(|p| p.epoch)).max().unwrap_or(0);
-            let pts = (1..=last)
-                .filter_map(|e| {
-                    let at: Vec<f64> = runs
-                        .iter()
-                        .filter_map(|r| r.curve.iter().find(|p| p.epoch == e).and_then(|p| p.val_success))
-                        .collect();
-                    (!at.is_empty()).then(|| (e as f64, at.iter().sum::<f64>() / at.len() as f64))
-                })
-                .collect();
-            (v.name().to_string(), pts)
+            (v.name().to_string(), mean_curve(&runs))
         })
-        .filter(|(_, pts): &(String, Vec<(f64, f64)>)| !pts.is_empty())
         .collect();
     let path = dir.join(format!("{}_learning_curves.png", d.name()));
     let title = format!("{}: validation success after each epoch (mean over runs)", d.name());
-    plots::sweep_plot(&path, &title, "epoch", &series, false)
-        .map_err(|e| ReproduceError::train("plotting", &path, e))?;
+    curves_png(&path, &title, series)?;
     Ok(path)
 }
 
@@ -334,7 +347,7 @@ pub fn write(
     }
     let _ = writeln!(out);
     beside_the_paper(&mut out, results);
-    crate::label_study::section(&mut out, study);
+    crate::label_study::section(&mut out, dir, study)?;
     claims(&mut out, results);
     let json = dir.join("results.json");
     write_atomic(&json, &crate::to_json(&json, results)?)?;

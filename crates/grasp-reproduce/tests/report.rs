@@ -82,6 +82,8 @@ fn the_label_study_says_whether_the_ranking_changes_with_the_size() {
     assert!(text.contains("- 96 px: `") && text.contains("- 112 px: `"), "{text}");
     assert!(text.contains("**Ranking across sizes: the same order at every size**"));
     assert!(dir.path().join("label_study.json").is_file());
+    assert!(dir.path().join("label_study_learning_curves.png").is_file(), "the study's curves not plotted");
+    assert!(text.contains("- convergence at 112 px: "), "{text}");
 
     // The 112 px `paper` copies at -100 % (below any rate): below `binary-labels` there, which is within the
     // seeds' spread of it at 96 px: the means' order changes, not beyond the spread.

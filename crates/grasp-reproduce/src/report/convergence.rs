@@ -17,7 +17,7 @@ pub(super) fn late_gain_points(r: &RunResult, window: usize) -> Option<f64> {
 
 /// "; the N at the cap gained A to B points of validation success in their last P epochs", or
 /// nothing when no run reached the cap (or none has a curve to tell).
-pub(super) fn at_cap_note(runs: &[&RunResult], patience: usize) -> String {
+pub(crate) fn at_cap_note(runs: &[&RunResult], patience: usize) -> String {
     let gains: Vec<f64> =
         runs.iter().filter(|r| !r.stopped_early).filter_map(|r| late_gain_points(r, patience)).collect();
     let (Some(lo), Some(hi)) =
