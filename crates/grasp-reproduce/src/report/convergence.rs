@@ -25,10 +25,13 @@ pub(crate) fn at_cap_note(runs: &[&RunResult], patience: usize) -> String {
     else {
         return String::new();
     };
-    let n = gains.len();
-    let at = if n == 1 { "the one run".to_string() } else { format!("the {n} runs") };
     let epochs = if patience == 1 { "epoch".to_string() } else { format!("{patience} epochs") };
-    format!("; {at} at the cap gained {lo:.1} to {hi:.1} points of validation success in their last {epochs}")
+    match gains.len() {
+        1 => format!("; the one run at the cap gained {lo:.1} points of validation success in its last {epochs}"),
+        n => format!(
+            "; the {n} runs at the cap gained {lo:.1} to {hi:.1} points of validation success in their last {epochs}"
+        ),
+    }
 }
 
 #[cfg(test)]
@@ -70,5 +73,9 @@ mod tests {
             "; the 2 runs at the cap gained 0.0 to 2.0 points of validation success in their last epoch"
         );
         assert_eq!(at_cap_note(&[&early], 1), "");
+        assert_eq!(
+            at_cap_note(&[&capped[1]], 2),
+            "; the one run at the cap gained 22.0 points of validation success in its last 2 epochs"
+        );
     }
 }
