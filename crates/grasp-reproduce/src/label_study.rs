@@ -274,8 +274,8 @@ mod tests {
         assert!(verdict(&partial.concat()).contains("not measurable"));
     }
 
-    /// Each run's epochs and how it ended are in the table, the curves plotted, and the runs at the
-    /// cap say how much they still gained.
+    /// Each run's epochs and how it ended are in the table, the curves plotted, and the runs that
+    /// ended by patience counted per size.
     #[test]
     fn the_section_shows_each_runs_epochs_and_the_learning_curves() {
         let mut study = at(224, [&[0.8, 0.82], &[0.7], &[]]);

@@ -15,8 +15,9 @@ pub(super) fn late_gain_points(r: &RunResult, window: usize) -> Option<f64> {
     Some(100.0 * (best(&|e| e > cut)? - best(&|e| e <= cut)?))
 }
 
-/// "; the N at the cap gained A to B points of validation success in their last P epochs", or
-/// nothing when no run reached the cap (or none has a curve to tell).
+/// "; the N runs at the cap gained A to B points of validation success in their last P epochs"
+/// ("the one run ... gained A points ... in its last P epochs"), or nothing when no run reached
+/// the cap (or none has a curve to tell).
 pub(crate) fn at_cap_note(runs: &[&RunResult], patience: usize) -> String {
     let gains: Vec<f64> =
         runs.iter().filter(|r| !r.stopped_early).filter_map(|r| late_gain_points(r, patience)).collect();
