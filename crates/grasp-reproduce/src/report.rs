@@ -169,7 +169,7 @@ fn plots_for(
 }
 
 /// Validation success after each epoch, the mean over the `runs` that trained that epoch (a
-/// converged run stops early); epochs on the x axis, for [`plots::sweep_plot`].
+/// converged run stops early); epochs on the x axis, for [`plots::learning_curves_plot`].
 pub(crate) fn mean_curve(runs: &[&RunResult]) -> Vec<(f64, f64)> {
     let last = runs.iter().flat_map(|r| r.curve.iter().map(|p| p.epoch)).max().unwrap_or(0);
     (1..=last)
@@ -190,8 +190,7 @@ pub(crate) fn curves_png(
     series: Vec<(String, Vec<(f64, f64)>)>,
 ) -> Result<(), ReproduceError> {
     let series: Vec<_> = series.into_iter().filter(|(_, pts)| !pts.is_empty()).collect();
-    plots::sweep_plot(path, title, "epoch", &series, false)
-        .map_err(|e| ReproduceError::train("plotting", path, e))
+    plots::learning_curves_plot(path, title, &series).map_err(|e| ReproduceError::train("plotting", path, e))
 }
 
 /// The learning curves of a data set: per configuration its runs' [`mean_curve`].

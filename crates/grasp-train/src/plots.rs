@@ -77,6 +77,24 @@ pub fn sweep_plot(
     series: &[(String, Vec<(f64, f64)>)],
     descending_x: bool,
 ) -> Result<()> {
+    // Success falls as a sweep tightens, so the lower left is where the lines are not.
+    line_plot(path, title, x_label, series, descending_x, SeriesLabelPosition::LowerLeft)
+}
+
+/// Validation success (0..1, shown in %) after each epoch, one line per series. Learning curves
+/// rise, so the legend goes to the lower right, under their late epochs.
+pub fn learning_curves_plot(path: &Path, title: &str, series: &[(String, Vec<(f64, f64)>)]) -> Result<()> {
+    line_plot(path, title, "epoch", series, false, SeriesLabelPosition::LowerRight)
+}
+
+fn line_plot(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+    descending_x: bool,
+    legend: SeriesLabelPosition,
+) -> Result<()> {
     let xs: Vec<f64> = series.iter().flat_map(|s| s.1.iter().map(|p| p.0)).collect();
     let (lo, hi) = xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
     let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (0.0, 1.0) };
@@ -112,7 +130,7 @@ pub fn sweep_plot(
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
+            .position(legend)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 16))
