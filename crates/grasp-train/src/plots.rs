@@ -82,7 +82,8 @@ pub fn sweep_plot(
 }
 
 /// Validation success (0..1, shown in %) after each epoch, one line per series. Learning curves
-/// rise, so the legend goes to the lower right, under their late epochs.
+/// rise to a plateau, so the legend goes to the lower right, under their late epochs (the upper
+/// left, above the first ones, covered the climb of epochs 3-7 on the synthetic scenes).
 pub fn learning_curves_plot(path: &Path, title: &str, series: &[(String, Vec<(f64, f64)>)]) -> Result<()> {
     line_plot(path, title, "epoch", series, false, SeriesLabelPosition::LowerRight)
 }
