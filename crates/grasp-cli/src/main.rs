@@ -63,6 +63,10 @@ enum Command {
 fn main() -> anyhow::Result<()> {
     // Before any tensor: freed activations stay in the heap for the next step (grasp-net's alloc).
     grasp_net::alloc::keep_freed_memory();
+    // Checkpoints, exports and reports record the commit this binary was built from.
+    if let Some(describe) = option_env!("GRASP_GIT_DESCRIBE") {
+        grasp_infer::checkpoint::set_git_describe(describe);
+    }
     let cli = Cli::parse();
     match cli.command {
         Command::Doctor(a) => cmd::doctor::run(a),

@@ -10,15 +10,28 @@ use grasp_net::{GraspModel, NetConfig};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 use tch::{nn::VarStore, Device, Tensor};
 
 /// Version of the sidecar layout.
 pub const FORMAT_VERSION: u32 = 1;
 
+/// `git describe` of the program's build, set once by [`set_git_describe`].
+static GIT_DESCRIBE: OnceLock<String> = OnceLock::new();
+
+/// Records the `git describe` that [`code_version`] adds to the crate version. The `grasp` binary
+/// calls it at start with the `GRASP_GIT_DESCRIBE` its build had (xtask sets it). The binary, not
+/// this crate, reads that variable at compile time: read here, every commit recompiled this crate
+/// and all the crates above it (minutes in release) instead of the binary's own crate alone. A
+/// second call is ignored: one program, one build.
+pub fn set_git_describe(describe: &str) {
+    let _ = GIT_DESCRIBE.set(describe.to_string());
+}
+
 /// The code that wrote a checkpoint or export: the crate version, plus `git describe` when the
-/// build had `GRASP_GIT_DESCRIBE` set (xtask sets it).
+/// program recorded one ([`set_git_describe`]).
 pub fn code_version() -> String {
-    match option_env!("GRASP_GIT_DESCRIBE") {
+    match GIT_DESCRIBE.get() {
         Some(g) if !g.is_empty() => format!("{} ({g})", env!("CARGO_PKG_VERSION")),
         _ => env!("CARGO_PKG_VERSION").to_string(),
     }
@@ -200,6 +213,17 @@ pub fn load_weights(vs: &mut VarStore, path: &Path) -> Result<()> {
 mod tests {
     use super::*;
     use serde_json::json;
+
+    /// The crate version alone until the program records its build's `git describe`, then both;
+    /// the first record stays (the only test here that sets it).
+    #[test]
+    fn the_code_version_carries_the_recorded_describe() {
+        let crate_version = env!("CARGO_PKG_VERSION");
+        assert_eq!(code_version(), crate_version);
+        set_git_describe("8456e0d-dirty");
+        set_git_describe("later");
+        assert_eq!(code_version(), format!("{crate_version} (8456e0d-dirty)"));
+    }
 
     /// A sidecar as `grasp train` writes it: the training parts (the rest of `config`, the
     /// schedule, the optimizer file) are there and ignored; the model parts are read.
