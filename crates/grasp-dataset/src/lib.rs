@@ -31,6 +31,7 @@
 mod affine;
 mod augment;
 mod cache;
+mod combine;
 pub mod cornell;
 mod crop;
 mod dataset;
@@ -55,6 +56,7 @@ mod warp;
 pub use affine::Affine;
 pub use augment::{augmented_crop, augmented_crop_with_mask, AugmentConfig, Rotation};
 pub use cache::{default_cache_budget, CachedDataset, CachedSample};
+pub use combine::{ConcatDataset, TruncatedDataset};
 pub use cornell::{CornellDataset, CornellOptions};
 pub use crop::{
     test_crop, test_crop_with_mask, CropConfig, CropMode, CropTransform, CroppedSample, MAX_CROP_SIZE_PX,

@@ -5,8 +5,8 @@ use crate::config::{DataConfig, DatasetKind, Experiment, SplitKind, SynthSpec, T
 use crate::error::{Result, TrainError};
 use grasp_core::GraspRect;
 use grasp_dataset::{
-    augmented_crop_with_mask, test_crop_with_mask, write_input, CachedDataset, CachedSample, CropTransform,
-    Dataset, DatasetError, DatasetFormat, InputMode, Loader, LoaderConfig, Sample,
+    augmented_crop_with_mask, test_crop_with_mask, write_input, CachedDataset, CachedSample, ConcatDataset,
+    CropTransform, Dataset, DatasetFormat, InputMode, Loader, LoaderConfig, TruncatedDataset,
 };
 use grasp_labels::{encode, encode_regression, GraspMaps, RegressionMaps};
 use grasp_net::{AngleHead, ScaleTargets};
@@ -18,86 +18,6 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use tch::{Device, Tensor};
-
-/// Two data sets one after the other (the extra synthetic scenes after the primary set). Ids of
-/// the second get a `synthetic/` prefix so they cannot clash with the first's.
-pub struct ConcatDataset {
-    first: Box<dyn Dataset>,
-    second: Box<dyn Dataset>,
-    second_ids: Vec<String>,
-    second_objects: Vec<String>,
-}
-
-impl ConcatDataset {
-    pub fn new(first: Box<dyn Dataset>, second: Box<dyn Dataset>) -> Self {
-        let second_ids = (0..second.len()).map(|i| format!("synthetic/{}", second.sample_id(i))).collect();
-        let second_objects =
-            (0..second.len()).map(|i| format!("synthetic/{}", second.object_id(i))).collect();
-        Self { first, second, second_ids, second_objects }
-    }
-}
-
-impl Dataset for ConcatDataset {
-    fn len(&self) -> usize {
-        self.first.len() + self.second.len()
-    }
-    fn get(&self, index: usize) -> Result<Sample, DatasetError> {
-        let n = self.first.len();
-        if index < n {
-            self.first.get(index)
-        } else {
-            let mut s = self.second.get(index - n)?;
-            s.id = self.second_ids[index - n].clone();
-            Ok(s)
-        }
-    }
-    fn sample_id(&self, index: usize) -> &str {
-        let n = self.first.len();
-        if index < n {
-            self.first.sample_id(index)
-        } else {
-            &self.second_ids[index - n]
-        }
-    }
-    fn object_id(&self, index: usize) -> &str {
-        let n = self.first.len();
-        if index < n {
-            self.first.object_id(index)
-        } else {
-            &self.second_objects[index - n]
-        }
-    }
-    fn object_ids_known(&self) -> bool {
-        self.first.object_ids_known()
-    }
-}
-
-/// The first `max` samples of a data set.
-struct Truncated {
-    inner: Box<dyn Dataset>,
-    len: usize,
-}
-
-impl Dataset for Truncated {
-    fn len(&self) -> usize {
-        self.len
-    }
-    fn get(&self, index: usize) -> Result<Sample, DatasetError> {
-        if index >= self.len {
-            return Err(DatasetError::IndexOutOfRange { index, len: self.len });
-        }
-        self.inner.get(index)
-    }
-    fn sample_id(&self, index: usize) -> &str {
-        self.inner.sample_id(index)
-    }
-    fn object_id(&self, index: usize) -> &str {
-        self.inner.object_id(index)
-    }
-    fn object_ids_known(&self) -> bool {
-        self.inner.object_ids_known()
-    }
-}
 
 /// Generates the synthetic set `spec` under `dir`, or reuses what is there when its `synth.json`
 /// was written with the same configuration (generation is deterministic in the seed).
@@ -145,7 +65,7 @@ pub fn open_primary(data: &DataConfig, default_synth_dir: &Path) -> Result<Box<d
         }
     };
     Ok(match data.max_images {
-        Some(m) if m < ds.len() => Box::new(Truncated { inner: ds, len: m }),
+        Some(m) if m < ds.len() => Box::new(TruncatedDataset::new(ds, m)),
         _ => ds,
     })
 }
@@ -236,7 +156,7 @@ pub fn prepare(cfg: &TrainConfig, run_root: &Path) -> Result<RunData> {
         ensure_synthetic(&dir, &spec)?;
         let extra = grasp_dataset::open(DatasetFormat::Cornell, &dir)?;
         split.train.extend(primary_len..primary_len + extra.len());
-        Box::new(ConcatDataset::new(primary, extra))
+        Box::new(ConcatDataset::new(primary, extra, "synthetic/"))
     } else {
         primary
     };
