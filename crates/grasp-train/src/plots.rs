@@ -78,14 +78,33 @@ pub fn sweep_plot(
     descending_x: bool,
 ) -> Result<()> {
     // Success falls as a sweep tightens, so the lower left is where the lines are not.
-    line_plot(path, title, x_label, series, descending_x, SeriesLabelPosition::LowerLeft)
+    line_plot(path, title, x_label, series, descending_x, Legend::Inside(SeriesLabelPosition::LowerLeft))
 }
 
-/// Validation success (0..1, shown in %) after each epoch, one line per series. Learning curves
-/// rise to a plateau, so the legend goes to the lower right, under their late epochs (the upper
-/// left, above the first ones, covered the climb of epochs 3-7 on the synthetic scenes).
+/// Validation success (0..1, shown in %) after each epoch, one line per series. The legend goes
+/// in a strip under the chart: inside, it covered points wherever it stood (the upper left the
+/// synthetic climb of epochs 3-7, the lower right the real samples' curves, whose 2-3 validation
+/// images make them jump anywhere).
 pub fn learning_curves_plot(path: &Path, title: &str, series: &[(String, Vec<(f64, f64)>)]) -> Result<()> {
-    line_plot(path, title, "epoch", series, false, SeriesLabelPosition::LowerRight)
+    line_plot(path, title, "epoch", series, false, Legend::Below)
+}
+
+/// Where a line plot's legend goes.
+#[derive(Clone)]
+enum Legend {
+    Inside(SeriesLabelPosition),
+    /// In a strip of its own under the chart, two entries a row.
+    Below,
+}
+
+/// Height of the strip under a chart that holds `entries` legend entries, two a row.
+fn legend_strip_px(entries: usize) -> u32 {
+    const ROW_PX: u32 = 26;
+    if entries == 0 {
+        0
+    } else {
+        12 + ROW_PX * entries.div_ceil(2) as u32
+    }
 }
 
 fn line_plot(
@@ -94,15 +113,20 @@ fn line_plot(
     x_label: &str,
     series: &[(String, Vec<(f64, f64)>)],
     descending_x: bool,
-    legend: SeriesLabelPosition,
+    legend: Legend,
 ) -> Result<()> {
     let xs: Vec<f64> = series.iter().flat_map(|s| s.1.iter().map(|p| p.0)).collect();
     let (lo, hi) = xs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
     let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (0.0, 1.0) };
     let pad = (hi - lo) * 0.05;
     let x_range = if descending_x { (hi + pad)..(lo - pad) } else { (lo - pad)..(hi + pad) };
-    render(path, (W, H), |root| {
-        let mut chart = ChartBuilder::on(root)
+    let strip_px = match legend {
+        Legend::Below => legend_strip_px(series.len()),
+        Legend::Inside(_) => 0,
+    };
+    render(path, (W, H + strip_px), |root| {
+        let (top, bottom) = root.split_vertically(H);
+        let mut chart = ChartBuilder::on(&top)
             .caption(title, ("sans-serif", 24))
             .margin(16)
             .x_label_area_size(48)
@@ -129,15 +153,37 @@ fn line_plot(
                 .draw_series(data.iter().map(|&p| Circle::new(p, 5, color.filled())))
                 .map_err(|e| e.to_string())?;
         }
-        chart
-            .configure_series_labels()
-            .position(legend)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 16))
-            .draw()
-            .map_err(|e| e.to_string())
+        match legend {
+            Legend::Inside(position) => chart
+                .configure_series_labels()
+                .position(position)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 16))
+                .draw()
+                .map_err(|e| e.to_string()),
+            Legend::Below => legend_strip(&bottom, series.iter().map(|s| s.0.as_str())),
+        }
     })
+}
+
+/// The legend entries (a line, a dot, the name) in two columns, aligned with the chart's plotting
+/// area (the y label area is 60 px wide, the margin 16).
+fn legend_strip<'a>(
+    area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
+    names: impl Iterator<Item = &'a str>,
+) -> std::result::Result<(), String> {
+    let column_px = (W as i32 - 76) / 2;
+    for (i, name) in names.enumerate() {
+        let color = PALETTE[i % PALETTE.len()];
+        let x = 76 + column_px * (i % 2) as i32;
+        let y = 18 + 26 * (i / 2) as i32;
+        let err = |e: DrawingAreaErrorKind<_>| e.to_string();
+        area.draw(&PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))).map_err(err)?;
+        area.draw(&Circle::new((x + 12, y), 5, color.filled())).map_err(err)?;
+        area.draw(&Text::new(name.to_string(), (x + 32, y - 9), ("sans-serif", 16))).map_err(err)?;
+    }
+    Ok(())
 }
 
 /// Fig. 9 style: success against the Jaccard threshold (at 30 degrees).
@@ -335,4 +381,32 @@ pub fn training_curves(path: &Path, history: &[EpochRecord]) -> Result<()> {
         .map_err(|e| e.to_string())?;
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Width and height from a PNG's IHDR chunk.
+    fn png_size(path: &Path) -> (u32, u32) {
+        let bytes = std::fs::read(path).expect("the plot was written");
+        let be = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().expect("four bytes"));
+        (be(16), be(20))
+    }
+
+    #[test]
+    fn learning_curves_put_their_legend_under_the_chart_and_sweeps_inside() {
+        let dir = tempfile::tempdir().expect("a temporary folder");
+        let curve = |top: f64| (1..=6).map(|e| (e as f64, top * e as f64 / 6.0)).collect::<Vec<_>>();
+        let series: Vec<(String, Vec<(f64, f64)>)> =
+            (0..5).map(|i| (format!("run {i}"), curve(0.5 + 0.1 * i as f64))).collect();
+        let curves = dir.path().join("curves.png");
+        learning_curves_plot(&curves, "curves", &series).expect("the curves plot");
+        assert_eq!(png_size(&curves), (W, H + legend_strip_px(5)), "three rows of two entries under it");
+        assert_eq!(legend_strip_px(5), legend_strip_px(6));
+        assert!(legend_strip_px(7) > legend_strip_px(6));
+        let sweep = dir.path().join("sweep.png");
+        sweep_plot(&sweep, "sweep", "J", &series, false).expect("the sweep plot");
+        assert_eq!(png_size(&sweep), (W, H));
+    }
 }
