@@ -120,6 +120,9 @@ fn line_plot(
     let (lo, hi) = if lo.is_finite() && hi > lo { (lo, hi) } else { (0.0, 1.0) };
     let pad = (hi - lo) * 0.05;
     let x_range = if descending_x { (hi + pad)..(lo - pad) } else { (lo - pad)..(hi + pad) };
+    // Whole x values (epochs, angles) get whole ticks: at most one a unit, printed without ".0".
+    let whole_x = xs.iter().all(|x| x.fract() == 0.0);
+    let x_ticks = if whole_x { ((hi - lo) as usize + 1).min(12) } else { 10 };
     let strip_px = match legend {
         Legend::Below => legend_strip_px(series.len()),
         Legend::Inside(_) => 0,
@@ -136,6 +139,8 @@ fn line_plot(
         chart
             .configure_mesh()
             .x_desc(x_label)
+            .x_labels(x_ticks)
+            .x_label_formatter(&|v| if whole_x { format!("{v:.0}") } else { format!("{v:.2}") })
             .y_desc("success rate (%)")
             .y_label_formatter(&|v| format!("{v:.0}"))
             .label_style(("sans-serif", 16))
