@@ -78,12 +78,26 @@ fn ranking_text(scored: &Ranked) -> String {
     text
 }
 
-/// Whether the ranking changes between sizes. A change counts only where two label modes swap
-/// places by more than the seeds' spread at both sizes (each side with two seeds at least: one
-/// seed has no spread); a swap of the means within the spread is told apart from it.
-fn across_sizes(rankings: &[Ranked]) -> String {
+/// Whether the ranking changes between sizes (`(size_px, ranking)`, one a size). A change counts
+/// only where two label modes swap places by more than the seeds' spread at both sizes; a swap of
+/// the means within the spread is told apart from it. A size with a single run of a label mode
+/// has no spread there, so nothing is measured until each mode has two runs at every size (the
+/// claims' rule, `stats::compare`).
+fn across_sizes(sized: &[(usize, Ranked)]) -> String {
+    let lone: Vec<String> = sized
+        .iter()
+        .filter(|(_, r)| r.iter().any(|(_, s)| s.n < 2))
+        .map(|(size, _)| format!("{size} px"))
+        .collect();
+    if sized.len() >= 2 && !lone.is_empty() {
+        return format!(
+            "not measurable yet: a label mode has a single run at {} (a ranking needs two runs a mode)",
+            lone.join(" and ")
+        );
+    }
+    let rankings: Vec<&Ranked> = sized.iter().map(|(_, r)| r).collect();
     let order = |r: &Ranked| r.iter().map(|(v, _)| *v).collect::<Vec<_>>();
-    match rankings {
+    match rankings.as_slice() {
         [] | [_] => return "not measurable: fewer than two sizes have all three label modes".into(),
         [first, rest @ ..] if rest.iter().all(|r| order(r) == order(first)) => {
             return "the same order at every size".into()
@@ -178,8 +192,7 @@ pub(crate) fn section(out: &mut String, dir: &Path, study: &[RunResult]) -> Resu
     for (size, r) in &rankings {
         let _ = writeln!(out, "- {size} px: {}", ranking_text(r));
     }
-    let ranked: Vec<Ranked> = rankings.into_iter().map(|(_, r)| r).collect();
-    let verdict = across_sizes(&ranked);
+    let verdict = across_sizes(&rankings);
     let _ =
         writeln!(out, "- **Ranking across sizes: {verdict}** (by the means and the seeds' spread above).\n");
     Ok(())
@@ -260,9 +273,15 @@ mod tests {
         // paper and binary swap means at 224 px, but there by less than their spread
         let noisy = [small.clone(), at(224, [&[0.70, 0.90, 0.80], &[0.85, 0.75, 0.83], &[0.5, 0.5, 0.5]])];
         assert!(verdict(&noisy.concat()).contains("within the seeds' spread: not distinguishable"));
-        // one seed a mode at 224 px: no spread, so no clear swap
+        // one seed a mode at 224 px: no spread there, so nothing measured, whatever the means
         let one_seed = [small.clone(), at(224, [&[0.70], &[0.80], &[0.5]])];
-        assert!(verdict(&one_seed.concat()).contains("not distinguishable"));
+        let lone = "not measurable yet: a label mode has a single run at 224 px";
+        assert!(verdict(&one_seed.concat()).contains(lone));
+        let one_seed_same = [small.clone(), at(224, [&[0.90], &[0.80], &[0.5, 0.6]])];
+        assert!(
+            verdict(&one_seed_same.concat()).contains(lone),
+            "the same means' order is no measurement either"
+        );
         let text = text(&one_seed.concat());
         assert!(
             text.contains("- 224 px: `binary-labels` 80.0 (one run) ≈ `paper` 70.0 (one run) ≈"),
