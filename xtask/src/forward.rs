@@ -5,7 +5,8 @@ pub fn run(subcommand: &str, args: &[String]) -> run::Result<()> {
     let lt = libtorch::ensure()?;
     let mut build = run::cargo(&lt);
     build.args(["build", "--release", "--quiet", "-p", "grasp-cli", "--bin", "grasp"]);
-    // Checkpoints and evaluation reports record the code that made them.
+    // Checkpoints and evaluation reports record the code that made them. Only `grasp-cli` reads
+    // the variable (`option_env!`), so a new commit recompiles that crate alone.
     if let Some(version) = git_describe() {
         build.env("GRASP_GIT_DESCRIBE", version);
     }
