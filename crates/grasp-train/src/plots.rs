@@ -89,8 +89,13 @@ pub fn learning_curves_plot(path: &Path, title: &str, series: &[(String, Vec<(f6
     line_plot(path, title, "epoch", series, false, Legend::Below)
 }
 
+/// A line plot's margin and y label area, which its legend strip aligns with.
+const LINE_MARGIN_PX: i32 = 16;
+const LINE_Y_LABELS_PX: i32 = 60;
+/// One row of the legend strip.
+const LEGEND_ROW_PX: i32 = 26;
+
 /// Where a line plot's legend goes.
-#[derive(Clone)]
 enum Legend {
     Inside(SeriesLabelPosition),
     /// In a strip of its own under the chart, two entries a row.
@@ -99,11 +104,10 @@ enum Legend {
 
 /// Height of the strip under a chart that holds `entries` legend entries, two a row.
 fn legend_strip_px(entries: usize) -> u32 {
-    const ROW_PX: u32 = 26;
     if entries == 0 {
         0
     } else {
-        12 + ROW_PX * entries.div_ceil(2) as u32
+        12 + (LEGEND_ROW_PX as u32) * entries.div_ceil(2) as u32
     }
 }
 
@@ -131,9 +135,9 @@ fn line_plot(
         let (top, bottom) = root.split_vertically(H);
         let mut chart = ChartBuilder::on(&top)
             .caption(title, ("sans-serif", 24))
-            .margin(16)
+            .margin(LINE_MARGIN_PX)
             .x_label_area_size(48)
-            .y_label_area_size(60)
+            .y_label_area_size(LINE_Y_LABELS_PX)
             .build_cartesian_2d(x_range.clone(), 0f64..100f64)
             .map_err(|e| e.to_string())?;
         chart
@@ -173,16 +177,17 @@ fn line_plot(
 }
 
 /// The legend entries (a line, a dot, the name) in two columns, aligned with the chart's plotting
-/// area (the y label area is 60 px wide, the margin 16).
+/// area.
 fn legend_strip<'a>(
     area: &DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>,
     names: impl Iterator<Item = &'a str>,
 ) -> std::result::Result<(), String> {
-    let column_px = (W as i32 - 76) / 2;
+    let left_px = LINE_MARGIN_PX + LINE_Y_LABELS_PX;
+    let column_px = (W as i32 - left_px) / 2;
     for (i, name) in names.enumerate() {
         let color = PALETTE[i % PALETTE.len()];
-        let x = 76 + column_px * (i % 2) as i32;
-        let y = 18 + 26 * (i / 2) as i32;
+        let x = left_px + column_px * (i % 2) as i32;
+        let y = 18 + LEGEND_ROW_PX * (i / 2) as i32;
         let err = |e: DrawingAreaErrorKind<_>| e.to_string();
         area.draw(&PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))).map_err(err)?;
         area.draw(&Circle::new((x + 12, y), 5, color.filled())).map_err(err)?;
