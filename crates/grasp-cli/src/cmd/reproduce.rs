@@ -28,7 +28,8 @@ pub struct Args {
     work: PathBuf,
     /// The bank of finished runs (committed beside the report): a run of the same experiment in
     /// it is reused, whichever machine or device made it, and every finished run is added, so a
-    /// matrix can be trained over several sessions and machines.
+    /// matrix can be trained over several sessions and machines. It does not follow `--out`: a
+    /// report written elsewhere still banks here unless `--bank` names another file too.
     #[arg(long, default_value = "docs/results/runs.json")]
     bank: PathBuf,
     /// Seeds per configuration (at least three for a spread).
@@ -49,7 +50,8 @@ pub struct Args {
     variants: Vec<String>,
     /// Only these seeds (comma separated, each below --seeds, which still sets the real
     /// samples' folds), e.g. to train the seeds of one configuration in parallel, one process
-    /// each: `--seeds 3 --only-seeds 2`.
+    /// each, or one after another: `--seeds 3 --only-seeds 2`. On a 2-core CPU one process with
+    /// `--threads 2` trains an epoch about twice as fast as each of two with `--threads 1`.
     #[arg(long, value_delimiter = ',')]
     only_seeds: Vec<u64>,
     /// libtorch threads (default: libtorch's choice).
