@@ -12,16 +12,10 @@ pub struct Libtorch {
     pub dir: PathBuf,
 }
 
-/// The cache folder: `$GRASP_CACHE`, else `$XDG_CACHE_HOME/grasp-rs`, else `~/.cache/grasp-rs`.
+/// The cache folder ([`crate::cache`]: `$GRASP_CACHE`, else `$XDG_CACHE_HOME/grasp-rs`, else
+/// `~/.cache/grasp-rs`).
 pub fn cache_dir() -> Result<PathBuf> {
-    if let Some(d) = std::env::var_os("GRASP_CACHE") {
-        return Ok(PathBuf::from(d));
-    }
-    if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
-        return Ok(PathBuf::from(d).join("grasp-rs"));
-    }
-    let home = std::env::var_os("HOME").ok_or("neither GRASP_CACHE nor HOME is set")?;
-    Ok(PathBuf::from(home).join(".cache/grasp-rs"))
+    crate::cache::cache_dir().ok_or_else(|| "neither GRASP_CACHE, XDG_CACHE_HOME nor HOME is set".into())
 }
 
 fn looks_like_libtorch(dir: &Path) -> bool {

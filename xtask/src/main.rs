@@ -6,6 +6,9 @@ use std::process::ExitCode;
 
 #[cfg(test)]
 mod arch_doc;
+// grasp-core's cache folder rule, included by path: one home for it without a dependency.
+#[path = "../../crates/grasp-core/src/cache.rs"]
+mod cache;
 #[cfg(test)]
 mod checks;
 mod forward;

@@ -1,6 +1,6 @@
 //! Grasp types and the image-frame conventions every crate shares (`../shared/SPEC.md`), and the
-//! workspace's one atomic file write ([`atomic`]) and running min/max filter ([`van_herk`]), both
-//! std only.
+//! workspace's one atomic file write ([`atomic`]), running min/max filter ([`van_herk`]) and
+//! cache folder rule ([`cache`]), all std only.
 //!
 //! Pixel coordinates: `x` = column, `y` = row, origin top-left, `y` down; integers are pixel
 //! centres. A grasp angle `theta` (radians) is the direction of the gripper's opening axis,
@@ -25,6 +25,7 @@
 
 mod angle;
 pub mod atomic;
+pub mod cache;
 mod rect;
 pub mod van_herk;
 

@@ -2,9 +2,10 @@
 //! size and batch, network only and with the data pipeline (crop, augmentation, labels, batching
 //! in the loader's threads), fp32 and bf16 mixed precision, and the data pipeline alone.
 use crate::config::{DatasetKind, SynthSpec, TrainConfig};
-use crate::data::{ensure_synthetic, input_tensor, loader, target_tensors, Item, ItemMaker, ItemUse};
+use crate::data::{input_tensor, loader, target_tensors, Item, ItemMaker, ItemUse};
 use crate::engine::Engine;
 use crate::error::{Result, TrainError};
+use crate::synth_cache::ensure_synthetic;
 use grasp_dataset::{CachedDataset, DatasetFormat};
 use grasp_net::{ModelKind, Precision};
 use serde::Serialize;

@@ -77,7 +77,7 @@ fn by_loss() -> Selection {
     Selection::Loss
 }
 
-fn default_objects() -> (usize, usize) {
+pub(crate) fn default_objects() -> (usize, usize) {
     (1, 4)
 }
 name_enum!(
@@ -124,8 +124,9 @@ impl SynthSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DataConfig {
     pub dataset: DatasetKind,
-    /// The data set folder. For `synthetic`: where the generated set is written (default
-    /// `<out>/data`); an existing set with a matching `synth.json` is reused.
+    /// The data set folder. For `synthetic`: where the generated set is written (default the
+    /// shared cache, [`crate::synth_cache::default_synthetic_dir`]); an existing set with a matching
+    /// `synth.json` is reused.
     pub path: Option<PathBuf>,
     /// The scenes of `--dataset synthetic`.
     pub synth: SynthSpec,

@@ -3,6 +3,7 @@
 //! worker threads (crop, augmentation, input tensor, label maps) and batching into tensors.
 use crate::config::{DataConfig, DatasetKind, Experiment, SplitKind, SynthSpec, TrainConfig};
 use crate::error::{Result, TrainError};
+use crate::synth_cache::{default_synthetic_dir, ensure_synthetic};
 use grasp_core::GraspRect;
 use grasp_dataset::{
     augmented_crop_with_mask, test_crop_with_mask, write_input, CachedDataset, CachedSample, ConcatDataset,
@@ -19,50 +20,28 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use tch::{Device, Tensor};
 
-/// Generates the synthetic set `spec` under `dir`, or reuses what is there when its `synth.json`
-/// was written with the same configuration (generation is deterministic in the seed).
-pub fn ensure_synthetic(dir: &Path, spec: &SynthSpec) -> Result<PathBuf> {
-    let cfg = spec.synth_config();
-    let marker = dir.join("synth.json");
-    if let Ok(text) = std::fs::read_to_string(&marker) {
-        let same = serde_json::from_str::<serde_json::Value>(&text)
-            .ok()
-            .and_then(|v| v.get("config").cloned())
-            .and_then(|c| serde_json::from_value::<grasp_dataset::synth::SynthConfig>(c).ok())
-            .is_some_and(|c| c == cfg);
-        if same {
-            return Ok(dir.to_path_buf());
-        }
-        return Err(TrainError::Config(format!(
-            "{} holds a synthetic set made with another configuration; remove it or choose another --out",
-            dir.display()
-        )));
+/// Where the primary data set of a run in `run_root` is: its `--path`, else for synthetic data
+/// [`crate::synth_cache::default_synthetic_dir`]. The one home of that rule for training and evaluation.
+pub fn primary_dir(data: &DataConfig, run_root: &Path) -> Option<PathBuf> {
+    match (&data.path, data.dataset) {
+        (Some(p), _) => Some(p.clone()),
+        (None, DatasetKind::Synthetic) => Some(default_synthetic_dir(&run_root.join("data"), &data.synth)),
+        (None, _) => None,
     }
-    grasp_dataset::synth::generate(dir, &cfg)?;
-    Ok(dir.to_path_buf())
 }
 
-/// Opens the configured data set; synthetic sets are generated first (under `default_synth_dir`
-/// unless a path is given).
-pub fn open_primary(data: &DataConfig, default_synth_dir: &Path) -> Result<Box<dyn Dataset>> {
+/// Opens the configured data set of a run in `run_root` ([`primary_dir`]); synthetic sets are
+/// generated first.
+pub fn open_primary(data: &DataConfig, run_root: &Path) -> Result<Box<dyn Dataset>> {
+    let dir = primary_dir(data, run_root)
+        .ok_or_else(|| TrainError::Config(format!("--dataset {} needs --path DIR", data.dataset)))?;
     let ds: Box<dyn Dataset> = match data.dataset {
         DatasetKind::Synthetic => {
-            let dir = data.path.clone().unwrap_or_else(|| default_synth_dir.to_path_buf());
             ensure_synthetic(&dir, &data.synth)?;
             grasp_dataset::open(DatasetFormat::Cornell, &dir)?
         }
-        DatasetKind::Cornell | DatasetKind::Jacquard => {
-            let path = data
-                .path
-                .as_ref()
-                .ok_or_else(|| TrainError::Config(format!("--dataset {} needs --path DIR", data.dataset)))?;
-            let format = if data.dataset == DatasetKind::Cornell {
-                DatasetFormat::Cornell
-            } else {
-                DatasetFormat::Jacquard
-            };
-            grasp_dataset::open(format, path)?
-        }
+        DatasetKind::Cornell => grasp_dataset::open(DatasetFormat::Cornell, &dir)?,
+        DatasetKind::Jacquard => grasp_dataset::open(DatasetFormat::Jacquard, &dir)?,
     };
     Ok(match data.max_images {
         Some(m) if m < ds.len() => Box::new(TruncatedDataset::new(ds, m)),
@@ -139,7 +118,7 @@ impl std::fmt::Debug for RunData {
 }
 
 pub fn prepare(cfg: &TrainConfig, run_root: &Path) -> Result<RunData> {
-    let primary = open_primary(&cfg.experiment.data, &run_root.join("data"))?;
+    let primary = open_primary(&cfg.experiment.data, run_root)?;
     let primary_len = primary.len();
     if primary_len == 0 {
         return Err(TrainError::Config("the data set has no images".into()));
@@ -152,7 +131,7 @@ pub fn prepare(cfg: &TrainConfig, run_root: &Path) -> Result<RunData> {
             image_width_px: cfg.experiment.data.synth.image_width_px,
             objects: cfg.experiment.data.synth.objects,
         };
-        let dir = run_root.join("data-extra").join(spec.cache_key());
+        let dir = default_synthetic_dir(&run_root.join("data-extra").join(spec.cache_key()), &spec);
         ensure_synthetic(&dir, &spec)?;
         let extra = grasp_dataset::open(DatasetFormat::Cornell, &dir)?;
         split.train.extend(primary_len..primary_len + extra.len());

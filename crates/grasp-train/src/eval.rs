@@ -169,28 +169,33 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> Result<(EvalOutcome, Checkpoint
     Ok((out, ckpt))
 }
 
-/// Where the synthetic set of a checkpoint's run is (its `--path` or `<run>/data`).
+/// Where the synthetic set of a checkpoint's run is ([`crate::data::primary_dir`]). A default
+/// set that has gone (the cache cleared, the checkpoint copied to another machine) is generated
+/// again: it is deterministic in its seed. A `--path` the run gave must still be there.
 fn synthetic_dir_of(ckpt: &Checkpoint) -> Result<PathBuf> {
     let cfg = &ckpt.meta.config;
-    if let Some(p) = &cfg.experiment.data.path {
-        return Ok(p.clone());
+    let data = &cfg.experiment.data;
+    let gone = |what: String| {
+        TrainError::Config(format!("--dataset synthetic: {what}; give --path DIR (e.g. from `grasp synth`)"))
+    };
+    if data.dataset != DatasetKind::Synthetic {
+        return Err(gone(format!("the checkpoint was trained on {} data", data.dataset)));
     }
     let run = crate::layout::RunLayout::of_checkpoint(&ckpt.sidecar)
         .map_or_else(|| cfg.runtime.out.clone(), |l| l.root);
-    let dir = run.join("data");
-    if dir.is_dir() {
-        Ok(dir)
-    } else {
-        Err(TrainError::Config(format!(
-            "--dataset synthetic: the checkpoint's synthetic set {} is gone; give --path DIR (e.g. from `grasp synth`)",
-            dir.display()
-        )))
+    let dir = crate::data::primary_dir(data, &run).ok_or_else(|| gone("no data folder".into()))?;
+    match data.path {
+        Some(_) if !dir.is_dir() => {
+            Err(gone(format!("the checkpoint's synthetic set {} is gone", dir.display())))
+        }
+        Some(_) => Ok(dir),
+        None => crate::synth_cache::ensure_synthetic(&dir, &data.synth),
     }
 }
 
 /// A fresh synthetic set for evaluation (never seen in training when the seed differs).
 pub fn synthetic_eval_set(dir: &Path, spec: &SynthSpec) -> Result<Box<dyn Dataset>> {
-    crate::data::ensure_synthetic(dir, spec)?;
+    crate::synth_cache::ensure_synthetic(dir, spec)?;
     Ok(grasp_dataset::open(DatasetFormat::Cornell, dir)?)
 }
 

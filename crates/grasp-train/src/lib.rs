@@ -58,6 +58,7 @@ mod resume;
 mod run_eval;
 mod runlock;
 pub mod schedule;
+pub mod synth_cache;
 mod train;
 
 pub use bench::{bench_train, BenchTrainConfig, BenchTrainReport};

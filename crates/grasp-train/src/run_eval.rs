@@ -94,13 +94,8 @@ pub(crate) fn final_evaluation(
     };
     let mut out = evaluate(&predictor, cfg, &data.dataset, indices, &opts)?;
     out.report.dataset = cfg.experiment.data.dataset.to_string();
-    out.report.data_path = cfg
-        .experiment
-        .data
-        .path
-        .as_ref()
-        .map(|p| p.display().to_string())
-        .or_else(|| Some(layout.data().display().to_string()));
+    out.report.data_path =
+        crate::data::primary_dir(&cfg.experiment.data, &layout.root).map(|p| p.display().to_string());
     out.report.split = format!("{}-wise {part}", cfg.experiment.data.split);
     out.report.checkpoint = Some(ck.sidecar.display().to_string());
     let dir = layout.eval_dir();

@@ -23,7 +23,8 @@ pub struct Args {
     pub preset: Preset,
     #[arg(long, default_value = "synthetic")]
     pub dataset: DatasetKind,
-    /// Data set folder (Cornell or Jacquard layout); for synthetic, where to write the generated set.
+    /// Data set folder (Cornell or Jacquard layout); for synthetic, where to write the generated set
+    /// (default: generated once into $GRASP_CACHE/synth/, ~/.cache/grasp-rs/synth/, and shared).
     #[arg(long, value_name = "DIR")]
     pub path: Option<PathBuf>,
     #[arg(long)]
