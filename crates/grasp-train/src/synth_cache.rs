@@ -3,6 +3,7 @@
 //! set's `synth.json` matches and serialised between processes by a lock in the set's folder.
 use crate::config::SynthSpec;
 use crate::error::{Result, TrainError};
+use grasp_dataset::synth::SUMMARY_FILE;
 use std::path::{Path, PathBuf};
 
 /// Generates the synthetic set `spec` under `dir`, or reuses what is there when its `synth.json`
@@ -10,10 +11,8 @@ use std::path::{Path, PathBuf};
 /// share a cached set wait for each other here (`dir/synth.lock`), so it is generated once.
 pub fn ensure_synthetic(dir: &Path, spec: &SynthSpec) -> Result<PathBuf> {
     let cfg = spec.synth_config();
-    let marker = dir.join("synth.json");
-    if !marker.is_file() {
-        std::fs::create_dir_all(dir).map_err(|e| TrainError::io(dir, e))?;
-    }
+    let marker = dir.join(SUMMARY_FILE);
+    std::fs::create_dir_all(dir).map_err(|e| TrainError::io(dir, e))?;
     let _lock = generation_lock(dir)?;
     if let Ok(text) = std::fs::read_to_string(&marker) {
         let same = serde_json::from_str::<serde_json::Value>(&text)
@@ -39,7 +38,7 @@ fn generation_lock(dir: &Path) -> Result<Option<std::fs::File>> {
     let path = dir.join("synth.lock");
     let file = match std::fs::OpenOptions::new().write(true).create(true).truncate(false).open(&path) {
         Ok(f) => f,
-        Err(_) if dir.join("synth.json").is_file() => return Ok(None),
+        Err(_) if dir.join(SUMMARY_FILE).is_file() => return Ok(None),
         Err(e) => return Err(TrainError::io(&path, e)),
     };
     // Fully qualified: std's own `File::lock` is newer than the crate's minimum Rust.
@@ -58,7 +57,7 @@ pub fn default_synthetic_dir(legacy: &Path, spec: &SynthSpec) -> PathBuf {
 
 fn default_synthetic_dir_in(cache: Option<&Path>, legacy: &Path, spec: &SynthSpec) -> PathBuf {
     match cache {
-        Some(c) if !legacy.join("synth.json").is_file() => c.join("synth").join(spec.cache_key()),
+        Some(c) if !legacy.join(SUMMARY_FILE).is_file() => c.join("synth").join(spec.cache_key()),
         _ => legacy.to_path_buf(),
     }
 }

@@ -18,6 +18,10 @@ pub struct SynthSummary {
     pub images_without_grasps: usize,
 }
 
+/// The file `generate` writes last (the configuration and the summary): a set whose folder holds
+/// it is complete.
+pub const SUMMARY_FILE: &str = "synth.json";
+
 /// Writes `cfg.count` scenes under `out` (created if needed) in the Cornell layout, in parallel,
 /// every file atomically, plus `synth.json` (the configuration and this summary).
 pub fn generate(out: &Path, cfg: &SynthConfig) -> Result<SynthSummary, DatasetError> {
@@ -44,7 +48,7 @@ pub fn generate(out: &Path, cfg: &SynthConfig) -> Result<SynthSummary, DatasetEr
         *summary.objects_by_kind.entry(format!("{k:?}")).or_default() += 1;
     }
     let doc = serde_json::json!({ "config": cfg, "summary": &summary });
-    io::write_text(&out.join("synth.json"), &serde_json::to_string_pretty(&doc).unwrap_or_default())?;
+    io::write_text(&out.join(SUMMARY_FILE), &serde_json::to_string_pretty(&doc).unwrap_or_default())?;
     Ok(summary)
 }
 

@@ -8,7 +8,7 @@ mod render;
 mod scene;
 mod shapes;
 
-pub use dataset::{generate, SynthDataset, SynthSummary};
+pub use dataset::{generate, SynthDataset, SynthSummary, SUMMARY_FILE};
 pub use render::Camera;
 pub use scene::{ObjectKind, MAX_OPENING_M};
 
