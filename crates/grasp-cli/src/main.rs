@@ -44,6 +44,8 @@ enum Command {
     Train(Box<cmd::train::Args>),
     /// Evaluate a checkpoint with the rectangle metric and its sweeps.
     Eval(cmd::eval::Args),
+    /// Choose the test-time crop window for a camera on labelled images, with a nested cross-validated estimate.
+    CalibrateWindow(cmd::calibrate_window::Args),
     /// Detect grasps in an RGB-D image.
     Predict(cmd::predict::Args),
     /// Export a checkpoint as a TorchScript module.
@@ -82,6 +84,7 @@ fn main() -> anyhow::Result<()> {
         Command::Pose(a) => cmd::pose::run(a),
         Command::Train(a) => cmd::train::run(*a),
         Command::Eval(a) => cmd::eval::run(a),
+        Command::CalibrateWindow(a) => cmd::calibrate_window::run(a),
         Command::Predict(a) => cmd::predict::run(a),
         Command::Export(a) => cmd::export::run(a),
         Command::ImportGrconvnet(a) => cmd::import_grconvnet::run(a),

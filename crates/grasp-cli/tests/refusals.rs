@@ -42,6 +42,28 @@ fn counts_of_zero_and_thresholds_outside_the_unit_interval_are_refused() {
         "0",
     ]);
     assert!(err.contains("--top-n") && err.contains("at least 1"), "{err}");
+    // Crop windows: a side in pixels above 0, and a range that runs upwards.
+    let eval = ["eval", "--checkpoint", "x.json", "--dataset", "cornell", "--window", "0"];
+    let predict =
+        ["predict", "--checkpoint", "x.json", "--rgb", "r.png", "--depth", "d.tiff", "--window", "-3"];
+    let serve =
+        ["serve", "--checkpoint", "x", "--camera-info", "c", "--robot-from-camera", "t", "--window", "inf"];
+    let calibrate = [
+        "calibrate-window",
+        "--checkpoint",
+        "x.json",
+        "--dataset",
+        "cornell",
+        "--path",
+        ".",
+        "--windows",
+        "300:200:8",
+    ];
+    for args in [&eval[..], &predict[..], &serve[..], &calibrate[..]] {
+        let (flag, value) = (args[args.len() - 2], args[args.len() - 1]);
+        let err = refused(args);
+        assert!(err.contains(flag) && err.contains(value), "{args:?}: {err}");
+    }
 }
 
 #[test]

@@ -31,6 +31,9 @@ pub struct PredictRequest {
     pub device: Device,
     pub overlay: Option<PathBuf>,
     pub calibration: Option<Calibration>,
+    /// Test-time crop window in original pixels instead of the checkpoint's
+    /// ([`Predictor::set_window`]).
+    pub window_px: Option<f64>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -218,6 +221,9 @@ pub fn predict_files(req: &PredictRequest) -> Result<PredictOutput> {
     let ckpt = ModelCheckpoint::open(&req.checkpoint)?;
     let mut predictor = Predictor::from_checkpoint(&ckpt, req.device, req.precision)?;
     predictor.set_top_n(req.top_n);
+    if let Some(w) = req.window_px {
+        predictor.set_window(w)?;
+    }
     let input = read_input(&req.rgb, &req.depth)?;
     let frame = req.calibration.as_ref().map(Calibration::load).transpose()?;
     let sources = Sources {

@@ -66,6 +66,17 @@ impl Predictor {
         self.decode.top_n = n.max(1);
     }
 
+    /// Uses a test-time crop window of `window_px` original pixels (resampled to the network's
+    /// input side) instead of the checkpoint's: objects then look `window / window_px` times as
+    /// large to the net. For a camera that sees objects at another scale than the training
+    /// images did (`grasp calibrate-window` picks it from a few labelled images).
+    pub fn set_window(&mut self, window_px: f64) -> Result<()> {
+        let crop = CropConfig { window_px: Some(window_px), ..self.crop };
+        crop.validate()?;
+        self.crop = crop;
+        Ok(())
+    }
+
     pub fn inference_model(&self) -> &InferenceModel {
         &self.model
     }
@@ -178,6 +189,31 @@ mod tests {
         ] {
             let e = predictor(input, size, bins).expect_err(want).to_string();
             assert!(e.contains(want), "{e}");
+        }
+    }
+
+    /// `--window`: the crop covers the new window (its scale is window / size) and a window that
+    /// cannot be meant is refused, leaving the predictor as it was.
+    #[test]
+    fn another_window_changes_the_scale_of_the_crop_and_nonsense_is_refused() {
+        let mut p = predictor(InputMode::Rgbd, 32, 18).unwrap();
+        let sample = Sample {
+            id: "s".into(),
+            object_id: "o".into(),
+            rgb: ndarray::Array3::from_elem((120, 160, 3), 128),
+            depth: ndarray::Array2::from_elem((120, 160), 1.0),
+            positives: Vec::new(),
+            negatives: Vec::new(),
+            mask: None,
+        };
+        assert_eq!(p.predict_sample(&sample).unwrap().transform.scale(), 1.0);
+        p.set_window(80.0).unwrap();
+        assert_eq!(p.crop.window_px, Some(80.0));
+        assert!((p.predict_sample(&sample).unwrap().transform.scale() - 2.5).abs() < 1e-12);
+        for bad in [0.0, -3.0, f64::NAN, 1e9] {
+            let e = p.set_window(bad).expect_err("refused").to_string();
+            assert!(e.contains("window"), "{e}");
+            assert_eq!(p.crop.window_px, Some(80.0));
         }
     }
 }

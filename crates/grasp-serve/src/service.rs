@@ -20,6 +20,9 @@ pub struct ServeConfig {
     pub top_n: usize,
     pub device: Device,
     pub precision: Precision,
+    /// Test-time crop window in original pixels instead of the checkpoint's
+    /// (`Predictor::set_window`).
+    pub window_px: Option<f64>,
 }
 
 impl ServeConfig {
@@ -33,6 +36,7 @@ impl ServeConfig {
             top_n: 5,
             device: Device::Cpu,
             precision: Precision::Fp32,
+            window_px: None,
         }
     }
 }
@@ -74,6 +78,9 @@ impl GraspService {
         let ckpt = ModelCheckpoint::open(&cfg.checkpoint)?;
         let mut predictor = Predictor::from_checkpoint(&ckpt, cfg.device, cfg.precision)?;
         predictor.set_top_n(cfg.top_n);
+        if let Some(w) = cfg.window_px {
+            predictor.set_window(w)?;
+        }
         let calibration = Calibration {
             camera_info: cfg.camera_info.clone(),
             robot_from_camera: cfg.robot_from_camera.clone(),

@@ -40,6 +40,10 @@ pub struct EvalReport {
     /// written before it was recorded.
     #[serde(default)]
     pub peak_threshold: Option<f32>,
+    /// Side of the test-time crop window in original pixels (resampled to the net's input);
+    /// absent in reports written before it was recorded (and left out of them when rewritten).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_px: Option<f64>,
 }
 
 #[derive(Clone, Debug)]
@@ -52,6 +56,9 @@ pub struct EvalOptions {
     /// blurred quality map must exceed it. [`BEST_GUESS_THRESHOLD`] keeps the best peak of every
     /// image however weak, so every image gets a grasp.
     pub peak_threshold: Option<f32>,
+    /// Overrides the checkpoint's test-time crop window (original pixels) in
+    /// [`evaluate_checkpoint`] ([`Predictor::set_window`]).
+    pub window_px: Option<f64>,
 }
 
 /// A peak threshold below any quality a (linear-headed) network outputs.
@@ -59,7 +66,7 @@ pub const BEST_GUESS_THRESHOLD: f32 = f32::MIN;
 
 impl Default for EvalOptions {
     fn default() -> Self {
-        Self { sweep: SweepConfig::default(), batch: 1, workers: 0, peak_threshold: None }
+        Self { sweep: SweepConfig::default(), batch: 1, workers: 0, peak_threshold: None, window_px: None }
     }
 }
 
@@ -111,6 +118,7 @@ pub fn evaluate(
         checkpoint: None,
         code_version: code_version(),
         peak_threshold: Some(predictor.decode.threshold),
+        window_px: Some(predictor.crop.window()),
     };
     Ok(EvalOutcome { report, records: evaluator.records().to_vec() })
 }
@@ -131,13 +139,27 @@ pub struct EvalRequest {
     pub options: EvalOptions,
 }
 
-/// Opens the checkpoint and the data set and evaluates; fills in the context fields.
-pub fn evaluate_checkpoint(req: &EvalRequest) -> Result<(EvalOutcome, Checkpoint)> {
+/// A checkpoint's predictor (with the request's overrides) and the images it is evaluated on.
+pub struct EvalSetup {
+    pub ckpt: Checkpoint,
+    pub predictor: Predictor,
+    pub dataset: Arc<CachedDataset>,
+    /// Dataset indices to evaluate: every image, or the held-apart part of `req.split`.
+    pub indices: Vec<usize>,
+    pub path: PathBuf,
+}
+
+/// Opens the checkpoint and the data set of `req` (one home for [`evaluate_checkpoint`] and
+/// [`crate::calibrate`]).
+pub fn open_eval(req: &EvalRequest) -> Result<EvalSetup> {
     let ckpt = Checkpoint::open(&req.checkpoint)?;
     let mut predictor = Predictor::from_checkpoint(&ckpt.model, req.device, req.precision)?;
     predictor.set_top_n(req.top_n);
     if let Some(t) = req.options.peak_threshold {
         predictor.decode.threshold = t;
+    }
+    if let Some(w) = req.options.window_px {
+        predictor.set_window(w)?;
     }
     let path = match (&req.path, req.dataset) {
         (Some(p), _) => p.clone(),
@@ -158,15 +180,29 @@ pub fn evaluate_checkpoint(req: &EvalRequest) -> Result<(EvalOutcome, Checkpoint
     if indices.is_empty() {
         return Err(TrainError::Config(format!("{}: no images to evaluate", path.display())));
     }
-    let dataset = Arc::new(CachedDataset::new(ds));
-    let mut opts = req.options.clone();
-    opts.sweep.top_n = req.top_n.max(1);
-    let mut out = evaluate(&predictor, cfg, &dataset, indices, &opts)?;
-    out.report.dataset = req.dataset.to_string();
-    out.report.data_path = Some(path.display().to_string());
-    out.report.split = req.split.map_or("all".into(), |s| format!("{s}-wise held-apart part"));
-    out.report.checkpoint = Some(ckpt.sidecar.display().to_string());
-    Ok((out, ckpt))
+    Ok(EvalSetup { ckpt, predictor, dataset: Arc::new(CachedDataset::new(ds)), indices, path })
+}
+
+impl EvalSetup {
+    /// Evaluates the predictor on the images and fills in the report's context fields.
+    pub fn evaluate(&self, req: &EvalRequest) -> Result<EvalOutcome> {
+        let mut opts = req.options.clone();
+        opts.sweep.top_n = req.top_n.max(1);
+        let cfg = &self.ckpt.meta.config;
+        let mut out = evaluate(&self.predictor, cfg, &self.dataset, self.indices.clone(), &opts)?;
+        out.report.dataset = req.dataset.to_string();
+        out.report.data_path = Some(self.path.display().to_string());
+        out.report.split = req.split.map_or("all".into(), |s| format!("{s}-wise held-apart part"));
+        out.report.checkpoint = Some(self.ckpt.sidecar.display().to_string());
+        Ok(out)
+    }
+}
+
+/// Opens the checkpoint and the data set and evaluates; fills in the context fields.
+pub fn evaluate_checkpoint(req: &EvalRequest) -> Result<(EvalOutcome, Checkpoint)> {
+    let setup = open_eval(req)?;
+    let out = setup.evaluate(req)?;
+    Ok((out, setup.ckpt))
 }
 
 /// Where the synthetic set of a checkpoint's run is ([`crate::data::primary_dir`]). A default

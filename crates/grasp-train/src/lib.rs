@@ -39,6 +39,7 @@ pub mod against_pytorch;
 pub mod bench;
 pub mod bench_against;
 pub mod bench_profile;
+pub mod calibrate;
 pub mod checkpoint;
 pub mod ckfiles;
 mod config;
@@ -62,6 +63,7 @@ pub mod synth_cache;
 mod train;
 
 pub use bench::{bench_train, BenchTrainConfig, BenchTrainReport};
+pub use calibrate::{calibrate_window, WindowCalibration};
 pub use checkpoint::{Checkpoint, CheckpointMeta};
 pub use config::{
     AdamConfig, DataConfig, DatasetKind, Experiment, Fold, LrSchedule, Preset, Runtime, Schedule, Selection,
@@ -70,8 +72,8 @@ pub use config::{
 pub use cv::{cross_validate, CvOutcome, FoldResult};
 pub use error::{Result, TrainError};
 pub use eval::{
-    evaluate, evaluate_checkpoint, predict_items, training_predictor, EvalOptions, EvalOutcome, EvalReport,
-    EvalRequest, BEST_GUESS_THRESHOLD,
+    evaluate, evaluate_checkpoint, open_eval, predict_items, training_predictor, EvalOptions, EvalOutcome,
+    EvalReport, EvalRequest, BEST_GUESS_THRESHOLD,
 };
 #[doc(hidden)]
 pub use fsutil::set_fault_hook;
