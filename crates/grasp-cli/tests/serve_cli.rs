@@ -86,13 +86,14 @@ fn assert_valid(doc: &Value, what: &str) {
     assert!(errors.is_empty(), "{what} does not follow docs/grasps.schema.json: {errors:?}\n{doc:#}");
 }
 
-fn predict(s: &Setup) -> Value {
+fn predict(s: &Setup, extra: &[&str]) -> Value {
     let mut args: Vec<std::ffi::OsString> =
         vec!["predict".into(), "--checkpoint".into(), s.path("run").into()];
     for (flag, f) in [("--rgb", sample("r.png")), ("--depth", sample("d.tiff"))] {
         args.extend([flag.into(), f.into_os_string()]);
     }
     args.extend(["--top-n", "3", "--depth-kind", "range", "--json"].map(Into::into));
+    args.extend(extra.iter().map(Into::into));
     args.extend(s.calibration());
     ok(&grasp(&args.iter().map(|a| a.as_os_str()).collect::<Vec<_>>()))
 }
@@ -100,10 +101,11 @@ fn predict(s: &Setup) -> Value {
 #[test]
 fn predict_and_pose_write_the_documented_schema() {
     let s = setup();
-    let p = predict(s);
+    let p = predict(s, &[]);
     assert_valid(&p, "grasp predict --json");
     assert_eq!((&p["schema"], &p["command"]), (&Value::from(1), &Value::from("predict")));
     assert_eq!(p["grasps"].as_array().unwrap().len(), 3);
+    assert_eq!(p["crop_window_px"], Value::from(224.0), "the checkpoint's window without --window");
     assert!(p["grasps"][0]["pose"].is_object() || p["grasps"][0]["pose_error"].is_string());
 
     // pose on predict's best grasp, with its depth from the same image.
@@ -145,12 +147,13 @@ impl Drop for Served {
     }
 }
 
-fn serve(s: &Setup) -> Served {
+fn serve(s: &Setup, extra: &[&str]) -> Served {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_grasp"));
     cmd.args(["serve", "--port", "0", "--top-n", "3", "--depth-kind", "range", "--threads", "2"])
         .arg("--checkpoint")
         .arg(s.path("run"))
         .args(s.calibration())
+        .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped());
     let mut child = cmd.spawn().unwrap();
@@ -191,10 +194,13 @@ fn close(a: &Value, b: &Value, what: &str) {
 #[test]
 fn serve_answers_a_real_http_client_as_predict_does() {
     let s = setup();
-    let server = serve(s);
+    // Another crop window than the checkpoint's: serve and predict must both use it.
+    let window = ["--window", "200"];
+    let server = serve(s, &window);
     let mut health = grasp_serve::bench::client().get(format!("{}/health", server.base)).call().unwrap();
     let health: Value = serde_json::from_str(&health.body_mut().read_to_string().unwrap()).unwrap();
     assert_eq!((&health["status"], &health["schema"]), (&Value::from("ok"), &Value::from(1)));
+    assert_eq!(health["crop_window_px"], Value::from(200.0), "{health}");
 
     let (rgb, depth) = (std::fs::read(sample("r.png")).unwrap(), std::fs::read(sample("d.tiff")).unwrap());
     let url = format!("{}/grasps", server.base);
@@ -202,7 +208,8 @@ fn serve_answers_a_real_http_client_as_predict_does() {
     assert_eq!(status, 200, "{answer}");
     assert_valid(&answer, "grasp serve's answer");
     assert_eq!((&answer["command"], &answer["rgb"]), (&Value::from("serve"), &Value::from("pcd0100r.png")));
-    let expected = predict(s);
+    let expected = predict(s, &window);
+    assert_eq!(answer["crop_window_px"], Value::from(200.0), "{answer}");
     for key in ["image_cols", "image_rows", "crop_size_px", "crop_window_px"] {
         assert_eq!(answer[key], expected[key], "{key}");
     }

@@ -105,6 +105,8 @@ impl GraspService {
             "model": p.net.model.name(),
             "input": p.input.name(),
             "crop_size_px": p.crop.size_px,
+            // The test-time window in original pixels (the checkpoint's, or `--window`).
+            "crop_window_px": p.crop.window(),
             "top_n": self.cfg.top_n,
             "camera_info": self.cfg.camera_info.display().to_string(),
             "robot_from_camera": self.cfg.robot_from_camera.display().to_string(),
