@@ -45,6 +45,8 @@ pub struct WindowCalibration {
     pub best_window_px: f64,
     /// Whether the folds keep each object's images together (the data set names its objects).
     pub by_object: bool,
+    /// Seed of the folds' deal (`--seed`).
+    pub seed: u64,
     pub folds: Vec<CalibrationFold>,
     /// Successes of the nested estimate, over every image (each scored once).
     pub nested_successes: usize,
@@ -92,11 +94,10 @@ pub fn calibrate_window(
     }
     let by_object = setup.dataset.object_ids_known();
     // Fold k's images as positions in `indices` (k_fold deals dataset indices).
+    let keep: HashMap<usize, usize> = setup.indices.iter().enumerate().map(|(p, &i)| (i, p)).collect();
     let fold_sets: Vec<Vec<usize>> = (0..folds)
         .map(|k| {
             let (_, test) = grasp_dataset::split::k_fold(setup.dataset.as_ref(), folds, k, true, seed);
-            let keep: HashMap<usize, usize> =
-                setup.indices.iter().enumerate().map(|(p, &i)| (i, p)).collect();
             test.iter().filter_map(|i| keep.get(i).copied()).collect()
         })
         .collect();
@@ -121,6 +122,7 @@ pub fn calibrate_window(
             .collect(),
         best_window_px: windows_px[best],
         by_object,
+        seed,
         folds: folds_out,
         nested_successes,
         nested_success_rate: nested_successes as f64 / scored.max(1) as f64,
