@@ -26,11 +26,12 @@ usage: cargo xtask <command> [args...]
   doctor          build grasp and check libtorch: path, version, CUDA, threads
   libtorch        provision libtorch (PyTorch 2.11.0 from PyPI) and print its path
   train           train; with no arguments, the quick preset on fresh synthetic data
-  <other>         any grasp subcommand (eval, calibrate-window, predict, export, bench-metric, bench-infer,
-                  bench-train, check-deform, dataset-stats, scene-stats, encode-labels, synth,
-                  show-sample, model-info, pose, reproduce, import-grconvnet, serve,
-                  bench-serve), arguments forwarded; bench-infer and bench-train take
-                  --against-pytorch (beside GR-ConvNet3 in PyTorch, interleaved)
+  <other>         any grasp subcommand (eval, calibrate-window, predict, export, bench-metric,
+                  bench-infer, bench-train, check-deform, dataset-stats, scene-stats,
+                  encode-labels, synth, show-sample, model-info, pose, reproduce,
+                  import-grconvnet, serve, bench-serve), arguments forwarded; bench-infer
+                  and bench-train take --against-pytorch (beside GR-ConvNet3 in PyTorch,
+                  interleaved)
 
 environment: LIBTORCH (use this libtorch), GRASP_CACHE (cache folder, default ~/.cache/grasp-rs)";
 
