@@ -59,11 +59,20 @@ fn counts_of_zero_and_thresholds_outside_the_unit_interval_are_refused() {
         "--windows",
         "300:200:8",
     ];
-    for args in [&eval[..], &predict[..], &serve[..], &calibrate[..]] {
+    let metres =
+        ["eval", "--checkpoint", "x.json", "--dataset", "cornell", "--window", "auto", "--window-m", "0"];
+    let focal =
+        ["predict", "--checkpoint", "x.json", "--rgb", "r.png", "--depth", "d.tiff", "--focal-px", "-585"];
+    let word = ["eval", "--checkpoint", "x.json", "--dataset", "cornell", "--window", "big"];
+    for args in [&eval[..], &predict[..], &serve[..], &calibrate[..], &metres[..], &focal[..], &word[..]] {
         let (flag, value) = (args[args.len() - 2], args[args.len() - 1]);
         let err = refused(args);
         assert!(err.contains(flag) && err.contains(value), "{args:?}: {err}");
     }
+    // Metres or a focal length without `--window auto` would be ignored: refused before any work.
+    let err =
+        refused(&["eval", "--checkpoint", "nowhere.json", "--dataset", "cornell", "--window-m", "0.45"]);
+    assert!(err.contains("--window auto") && !err.contains("nowhere.json"), "{err}");
 }
 
 #[test]

@@ -260,6 +260,45 @@ fn serve_answers_a_real_http_client_as_predict_does() {
     assert_eq!(status, 200);
 }
 
+/// `--window auto`: each image's window is `--window-m` metres at the camera's focal length (the
+/// camera_info's unless `--focal-px` names one) and its depth, the same in predict and serve.
+#[test]
+fn auto_windows_take_the_focal_length_of_the_camera_info() {
+    let s = setup();
+    // The checkpoint was trained on real images, so it knows no metres: the user must say.
+    let mut args: Vec<std::ffi::OsString> =
+        vec!["predict".into(), "--checkpoint".into(), s.path("run").into()];
+    for (flag, f) in [("--rgb", sample("r.png")), ("--depth", sample("d.tiff"))] {
+        args.extend([flag.into(), f.into_os_string()]);
+    }
+    args.extend(["--window", "auto"].map(Into::into));
+    args.extend(s.calibration());
+    let o = grasp(&args.iter().map(|a| a.as_os_str()).collect::<Vec<_>>());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--window-m"), "{err}");
+
+    let auto = predict(s, &["--window", "auto", "--window-m", "0.3"]);
+    let w = auto["crop_window_px"].as_f64().unwrap();
+    // pcd0100's table is about 1.1 m away: 0.3 m at 585 px is about 160 px.
+    assert!((130.0..200.0).contains(&w), "{auto}");
+    let same = predict(s, &["--window", "auto", "--window-m", "0.3", "--focal-px", "585"]);
+    assert_eq!(same["crop_window_px"], auto["crop_window_px"], "the camera_info's focal length");
+    let longer = predict(s, &["--window", "auto", "--window-m", "0.3", "--focal-px", "1170"]);
+    assert!((longer["crop_window_px"].as_f64().unwrap() - 2.0 * w).abs() < 1e-9, "{longer}");
+
+    let server = serve(s, &["--window", "auto", "--window-m", "0.3"]);
+    let mut health = grasp_serve::bench::client().get(format!("{}/health", server.base)).call().unwrap();
+    let health: Value = serde_json::from_str(&health.body_mut().read_to_string().unwrap()).unwrap();
+    assert_eq!((&health["crop_window_m"], &health["focal_px"]), (&Value::from(0.3), &Value::from(585.0)));
+    assert_eq!(health["crop_window_px"], Value::Null, "{health}");
+    let (rgb, depth) = (std::fs::read(sample("r.png")).unwrap(), std::fs::read(sample("d.tiff")).unwrap());
+    let url = format!("{}/grasps", server.base);
+    let (status, answer) = post(&url, &[("rgb", "pcd0100r.png", &rgb), ("depth", "pcd0100d.tiff", &depth)]);
+    assert_eq!(status, 200, "{answer}");
+    assert_eq!(answer["crop_window_px"], auto["crop_window_px"]);
+    close(&answer["grasps"], &auto["grasps"], "grasps");
+}
+
 #[test]
 fn bench_serve_reports_rate_and_percentiles() {
     let s = setup();

@@ -43,11 +43,20 @@ pub struct CropConfig {
     /// the Cornell anchors). Jacquard's anchors resize the whole 1024 px image: see
     /// [`CropConfig::for_format`].
     pub window_px: Option<f64>,
+    /// The same window's side in metres on the table, where the training camera is known (the
+    /// synthetic scenes: `window_px` x table distance / focal length). Checkpoints record it, so a
+    /// net can be used at its training scale through another camera ([`CropConfig::focal_px`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_m: Option<f64>,
+    /// Test time, with `window_m`: the camera's focal length in pixels. Each image's window is
+    /// then `window_m * focal_px / depth_m` ([`CropConfig::window_for`]) instead of `window_px`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub focal_px: Option<f64>,
 }
 
 impl Default for CropConfig {
     fn default() -> Self {
-        Self { size_px: 224, mode: CropMode::ImageCentre, window_px: None }
+        Self { size_px: 224, mode: CropMode::ImageCentre, window_px: None, window_m: None, focal_px: None }
     }
 }
 
@@ -65,13 +74,23 @@ impl CropConfig {
                 self.size_px
             )));
         }
-        if let Some(w) = self.window_px {
-            let max = 16.0 * MAX_CROP_SIZE_PX as f64;
-            if !(w.is_finite() && w > 0.0 && w <= max) {
+        let max = 16.0 * MAX_CROP_SIZE_PX as f64;
+        for (value, what, max) in [
+            (self.window_px, "crop window {} px", max),
+            (self.window_m, "crop window {} m", MAX_WINDOW_M),
+            (self.focal_px, "focal length {} px", MAX_FOCAL_PX),
+        ] {
+            if let Some(v) = value.filter(|v| !(v.is_finite() && *v > 0.0 && *v <= max)) {
                 return Err(crate::DatasetError::InvalidArgument(format!(
-                    "crop window {w} px is out of range: expected a number in (0, {max}]"
+                    "{} is out of range: expected a number in (0, {max}]",
+                    what.replace("{}", &v.to_string())
                 )));
             }
+        }
+        if self.focal_px.is_some() && self.window_m.is_none() {
+            return Err(crate::DatasetError::InvalidArgument(
+                "a window from the focal length needs the window's side in metres (window_m)".into(),
+            ));
         }
         Ok(())
     }
@@ -83,12 +102,52 @@ impl CropConfig {
             crate::DatasetFormat::Cornell => None,
             crate::DatasetFormat::Jacquard => Some(1024.0),
         };
-        Self { size_px: size, mode: CropMode::ImageCentre, window_px }
+        Self { size_px: size, window_px, ..Self::default() }
     }
 
     pub fn window(&self) -> f64 {
         self.window_px.unwrap_or(self.size_px as f64)
     }
+
+    /// The window of an image with `depth` (metres): with `focal_px` and `window_m`,
+    /// `window_m * focal_px / d` where `d` is the median valid depth of the image's central square
+    /// (half the shorter side; mostly the table the objects stand on), kept between 8 px and twice
+    /// the image's longer side; otherwise (or with no valid depth there) [`CropConfig::window`].
+    pub fn window_for(&self, depth: &Array2<f32>) -> f64 {
+        let (Some(f), Some(m)) = (self.focal_px, self.window_m) else {
+            return self.window();
+        };
+        match centre_depth_m(depth) {
+            Some(d) => (m * f / d).clamp(8.0, 2.0 * depth.nrows().max(depth.ncols()) as f64),
+            None => self.window(),
+        }
+    }
+}
+
+/// Widest metric window accepted (metres): far above a table top; catches millimetres typed as
+/// metres.
+pub const MAX_WINDOW_M: f64 = 100.0;
+/// Longest focal length accepted (pixels).
+pub const MAX_FOCAL_PX: f64 = 1e6;
+
+/// Median of the finite, positive depths in the central square of `depth` whose side is half
+/// the shorter image side; `None` when there are none.
+pub fn centre_depth_m(depth: &Array2<f32>) -> Option<f64> {
+    let (rows, cols) = depth.dim();
+    let side = (rows.min(cols) / 2).max(1);
+    let (r0, c0) = ((rows - side.min(rows)) / 2, (cols - side.min(cols)) / 2);
+    let mut v: Vec<f32> = depth
+        .slice(ndarray::s![r0..(r0 + side).min(rows), c0..(c0 + side).min(cols)])
+        .iter()
+        .copied()
+        .filter(|d| d.is_finite() && *d > 0.0)
+        .collect();
+    if v.is_empty() {
+        return None;
+    }
+    let mid = v.len() / 2;
+    let (_, m, _) = v.select_nth_unstable_by(mid, f32::total_cmp);
+    Some(f64::from(*m))
 }
 
 /// The map between crop pixels and original pixels.
@@ -222,7 +281,7 @@ pub fn test_crop(sample: &Sample, cfg: &CropConfig) -> CroppedSample {
 
 /// [`test_crop`] with the object mask already computed (the loader caches it).
 pub fn test_crop_with_mask(sample: &Sample, mask: &Array2<bool>, cfg: &CropConfig) -> CroppedSample {
-    let window = cfg.window();
+    let window = cfg.window_for(&sample.depth);
     let c = raw_centre(sample, cfg.mode, mask);
     let mut cx = clamp_axis(c.x, window, sample.cols());
     let mut cy = clamp_axis(c.y, window, sample.rows());
@@ -242,9 +301,51 @@ mod tests {
     fn sidecars_of_either_name_for_the_side_read_the_same() {
         let old = r#"{"size":112,"mode":"ImageCentre","window_px":224.0}"#;
         let cfg: CropConfig = serde_json::from_str(old).unwrap();
-        assert_eq!(cfg, CropConfig { size_px: 112, mode: CropMode::ImageCentre, window_px: Some(224.0) });
+        assert_eq!(cfg, CropConfig { size_px: 112, window_px: Some(224.0), ..CropConfig::default() });
         let written = serde_json::to_string(&cfg).unwrap();
         assert!(written.contains("\"size_px\":112"), "{written}");
         assert_eq!(serde_json::from_str::<CropConfig>(&written).unwrap(), cfg);
+    }
+
+    /// A camera twice as far sees the table at half the scale, so the metric window is half as
+    /// many pixels; holes are ignored, the window is bounded, and without a focal length (or
+    /// with no valid depth) the pixel window stands.
+    #[test]
+    fn the_metric_window_follows_the_depth_at_the_image_centre() {
+        let cfg = CropConfig {
+            size_px: 112,
+            window_px: Some(224.0),
+            window_m: Some(0.45),
+            ..CropConfig::default()
+        };
+        let mut near = Array2::<f32>::from_elem((480, 640), 0.6);
+        assert_eq!(cfg.window_for(&near), 224.0, "no focal length: the pixel window");
+        let metric = CropConfig { focal_px: Some(560.0), ..cfg };
+        assert!((metric.window_for(&near) - 420.0).abs() < 1e-3, "{}", metric.window_for(&near));
+        near.slice_mut(ndarray::s![200..260, 300..340]).fill(0.0);
+        near[(240, 320)] = f32::NAN;
+        assert!((metric.window_for(&near) - 420.0).abs() < 1e-3, "holes are not depths");
+        let far = Array2::<f32>::from_elem((480, 640), 1.2);
+        assert!((metric.window_for(&far) - 210.0).abs() < 1e-3);
+        assert_eq!(metric.window_for(&Array2::<f32>::from_elem((480, 640), 1e-4)), 1280.0);
+        assert_eq!(metric.window_for(&Array2::<f32>::zeros((480, 640))), 224.0);
+        assert_eq!(centre_depth_m(&Array2::<f32>::from_elem((1, 1), 0.7)), Some(f64::from(0.7f32)));
+    }
+
+    #[test]
+    fn metric_settings_that_cannot_be_meant_are_refused() {
+        let ok = CropConfig { window_m: Some(0.45), focal_px: Some(585.0), ..CropConfig::default() };
+        ok.validate().unwrap();
+        for (cfg, want) in [
+            (CropConfig { window_m: Some(-0.4), ..ok }, "crop window -0.4 m"),
+            (CropConfig { window_m: Some(450.0), ..ok }, "crop window 450 m"),
+            (CropConfig { focal_px: Some(f64::NAN), ..ok }, "focal length NaN px"),
+            (CropConfig { window_m: None, ..ok }, "needs the window's side in metres"),
+        ] {
+            let e = cfg.validate().expect_err(want).to_string();
+            assert!(e.contains(want), "{e}");
+        }
+        let json = serde_json::to_string(&CropConfig::default()).unwrap();
+        assert!(!json.contains("window_m") && !json.contains("focal_px"), "older sidecars' bytes: {json}");
     }
 }

@@ -59,7 +59,8 @@ pub use cache::{default_cache_budget, CachedDataset, CachedSample};
 pub use combine::{ConcatDataset, TruncatedDataset};
 pub use cornell::{CornellDataset, CornellOptions};
 pub use crop::{
-    test_crop, test_crop_with_mask, CropConfig, CropMode, CropTransform, CroppedSample, MAX_CROP_SIZE_PX,
+    centre_depth_m, test_crop, test_crop_with_mask, CropConfig, CropMode, CropTransform, CroppedSample,
+    MAX_CROP_SIZE_PX, MAX_FOCAL_PX, MAX_WINDOW_M,
 };
 pub use dataset::{depth_warning, labels_warning, open, Dataset, DatasetFormat};
 pub use error::DatasetError;

@@ -48,12 +48,23 @@ fn test_crop_at_one_to_one_copies_pixels() {
 #[test]
 fn test_crop_modes() {
     let s = scene(3);
-    let label = test_crop(&s, &CropConfig { mode: CropMode::LabelCentred, size_px: 64, window_px: None });
+    let label = test_crop(
+        &s,
+        &CropConfig { mode: CropMode::LabelCentred, size_px: 64, window_px: None, ..CropConfig::default() },
+    );
     let pts: Vec<Point> = s.positives.iter().flat_map(|r| r.corners()).collect();
     let mx = pts.iter().map(|p| p.x).sum::<f64>() / pts.len() as f64;
     let centre = label.transform.to_original(Point::new(31.5, 31.5));
     assert!((centre.x - mx).abs() <= 0.5 + 1e-9, "{} vs {mx}", centre.x);
-    let obj = test_crop(&s, &CropConfig { mode: CropMode::ObjectFromDepth, size_px: 64, window_px: None });
+    let obj = test_crop(
+        &s,
+        &CropConfig {
+            mode: CropMode::ObjectFromDepth,
+            size_px: 64,
+            window_px: None,
+            ..CropConfig::default()
+        },
+    );
     let oc = obj.transform.to_original(Point::new(31.5, 31.5));
     let want = object_centre(&s.object_mask()).unwrap();
     assert!((oc.x - want.x).abs() <= 0.5 + 1e-9 && (oc.y - want.y).abs() <= 0.5 + 1e-9);
@@ -99,7 +110,7 @@ proptest! {
     #[test]
     fn rect_centres_stay_on_the_object(scene_index in 0usize..6, seed in any::<u64>(), size in prop_oneof![Just(224usize), Just(96)]) {
         let s = full_scene(scene_index);
-        let crop = CropConfig { size_px: size, mode: CropMode::ObjectFromDepth, window_px: None };
+        let crop = CropConfig { size_px: size, mode: CropMode::ObjectFromDepth, window_px: None, ..CropConfig::default() };
         let aug = AugmentConfig::strong();
         let c = augmented_crop(s, &crop, &aug, &mut ChaCha8Rng::seed_from_u64(seed));
         let mut on = 0;

@@ -3,7 +3,7 @@ mod common;
 
 use common::TempDir;
 use grasp_core::angle_diff_mod_pi;
-use grasp_dataset::synth::{generate, render_scene, SynthConfig, SynthDataset};
+use grasp_dataset::synth::{generate, read_config, render_scene, SynthConfig, SynthDataset, SUMMARY_FILE};
 use grasp_dataset::{open, stats, CornellDataset, CornellOptions, Dataset, DatasetFormat};
 
 fn small(count: usize, seed: u64) -> SynthConfig {
@@ -123,4 +123,25 @@ fn in_memory_synthetic_dataset_matches_the_files() {
     assert_eq!(s.positives, render_scene(&cfg, 1).unwrap().positives);
     assert!(s.depth.iter().all(|d| *d > 0.0));
     assert!(ds.get(2).is_err());
+}
+
+/// A generated folder tells which camera made it, so a net trained on it knows its window in
+/// metres (the main job's 224 px at 560 px and 1.125 m: 0.45 m); a real folder has no settings,
+/// and a broken settings file is an error naming it.
+#[test]
+fn a_generated_folder_records_its_camera() {
+    let tmp = TempDir::new("synth-camera");
+    let cfg = SynthConfig { size_px: 320, ..SynthConfig::top_down() };
+    let cfg = SynthConfig { count: 2, ..cfg };
+    generate(tmp.path(), &cfg).unwrap();
+    let back = read_config(tmp.path()).unwrap().expect("settings");
+    assert_eq!(back, cfg);
+    // Half the width, half the focal length: the same field of view, twice the metres per pixel.
+    assert!((back.window_m(112.0) - 112.0 * 0.615 / 280.0).abs() < 1e-12);
+    assert!((SynthConfig::default().window_m(224.0) - 0.45).abs() < 1e-12);
+    let plain = TempDir::new("synth-camera-none");
+    assert_eq!(read_config(plain.path()).unwrap(), None);
+    std::fs::write(tmp.path().join(SUMMARY_FILE), "{\n\"config\": 3}").unwrap();
+    let e = read_config(tmp.path()).unwrap_err().to_string();
+    assert!(e.contains("synth.json, line 2"), "{e}");
 }

@@ -39,4 +39,4 @@ pub use predict::{
     predict_files, predict_input, read_input, Calibration, PoseFrame, PredictOutput, PredictRequest,
     RgbdInput, Sources,
 };
-pub use predictor::{Predictor, SamplePrediction};
+pub use predictor::{Predictor, SamplePrediction, WindowChoice};

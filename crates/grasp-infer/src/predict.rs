@@ -3,7 +3,7 @@
 use crate::checkpoint::ModelCheckpoint;
 use crate::error::{InferError, Result};
 use crate::overlay::write_overlay;
-use crate::predictor::{Predictor, SamplePrediction};
+use crate::predictor::{Predictor, SamplePrediction, WindowChoice};
 use grasp_core::GraspRect;
 use grasp_dataset::{io, Sample};
 use grasp_net::Precision;
@@ -31,9 +31,9 @@ pub struct PredictRequest {
     pub device: Device,
     pub overlay: Option<PathBuf>,
     pub calibration: Option<Calibration>,
-    /// Test-time crop window in original pixels instead of the checkpoint's
-    /// ([`Predictor::set_window`]).
-    pub window_px: Option<f64>,
+    /// Test-time crop window instead of the checkpoint's ([`Predictor::choose_window`]; a metric
+    /// window takes the calibration's focal length unless it names one).
+    pub window: WindowChoice,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -209,7 +209,7 @@ pub fn predict_input(
         image_cols: input.sample.cols(),
         image_rows: input.sample.rows(),
         crop_size_px: predictor.crop.size_px,
-        crop_window_px: predictor.crop.window(),
+        crop_window_px: predictor.crop.window_for(&input.sample.depth),
         wall_ms,
         grasps,
         overlay: None,
@@ -221,11 +221,9 @@ pub fn predict_files(req: &PredictRequest) -> Result<PredictOutput> {
     let ckpt = ModelCheckpoint::open(&req.checkpoint)?;
     let mut predictor = Predictor::from_checkpoint(&ckpt, req.device, req.precision)?;
     predictor.set_top_n(req.top_n);
-    if let Some(w) = req.window_px {
-        predictor.set_window(w)?;
-    }
-    let input = read_input(&req.rgb, &req.depth)?;
     let frame = req.calibration.as_ref().map(Calibration::load).transpose()?;
+    predictor.choose_window(req.window, frame.as_ref().map(|f| focal_px(&f.camera)))?;
+    let input = read_input(&req.rgb, &req.depth)?;
     let sources = Sources {
         command: "predict",
         rgb: req.rgb.display().to_string(),
@@ -238,6 +236,11 @@ pub fn predict_files(req: &PredictRequest) -> Result<PredictOutput> {
         out.overlay = Some(path.display().to_string());
     }
     Ok(out)
+}
+
+/// A camera's focal length for a square window: the mean of `fx` and `fy` (pixels).
+pub fn focal_px(camera: &CameraIntrinsics) -> f64 {
+    0.5 * (camera.fx + camera.fy)
 }
 
 /// What `--depth-kind` means for a depth TIFF.

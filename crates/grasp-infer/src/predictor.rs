@@ -40,7 +40,40 @@ pub struct SamplePrediction {
     pub transform: CropTransform,
 }
 
+/// The test-time crop window a user asked for (`--window PX|auto`, `--window-m`, `--focal-px`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum WindowChoice {
+    /// The checkpoint's.
+    #[default]
+    Checkpoint,
+    /// A side in original pixels ([`Predictor::set_window`]).
+    Px(f64),
+    /// Each image's window from its depth ([`Predictor::set_metric_window`]): `window_m` metres
+    /// on the table (`None`: the checkpoint's) at the focal length `focal_px` (`None`: the
+    /// camera's, where the command has one).
+    Metric { window_m: Option<f64>, focal_px: Option<f64> },
+}
+
 impl Predictor {
+    /// Applies `choice`; `camera_focal_px` is the focal length of the camera the command knows
+    /// (a camera_info file, a synthetic set's settings), used when the choice names none.
+    pub fn choose_window(&mut self, choice: WindowChoice, camera_focal_px: Option<f64>) -> Result<()> {
+        match choice {
+            WindowChoice::Checkpoint => Ok(()),
+            WindowChoice::Px(w) => self.set_window(w),
+            WindowChoice::Metric { window_m, focal_px } => {
+                let focal_px = focal_px.or(camera_focal_px).ok_or_else(|| {
+                    InferError::Config(
+                        "--window auto needs the camera's focal length in pixels: --focal-px F (or \
+                         --camera-info CAM.yaml where the command takes one)"
+                            .into(),
+                    )
+                })?;
+                self.set_metric_window(window_m, focal_px)
+            }
+        }
+    }
+
     /// The network of a checkpoint (see [`ModelCheckpoint::open`]) on `device` at `precision`.
     pub fn from_checkpoint(ckpt: &ModelCheckpoint, device: Device, precision: Precision) -> Result<Self> {
         let (vs, _net) = ckpt.load_model(device)?;
@@ -71,7 +104,25 @@ impl Predictor {
     /// large to the net. For a camera that sees objects at another scale than the training
     /// images did (`grasp calibrate-window` picks it from a few labelled images).
     pub fn set_window(&mut self, window_px: f64) -> Result<()> {
-        let crop = CropConfig { window_px: Some(window_px), ..self.crop };
+        let crop = CropConfig { window_px: Some(window_px), focal_px: None, ..self.crop };
+        crop.validate()?;
+        self.crop = crop;
+        Ok(())
+    }
+
+    /// Sizes each image's window in metres instead of pixels: `window_m * focal_px / depth_m`
+    /// ([`CropConfig::window_for`]), so a camera with another focal length or at another distance
+    /// shows the net objects at its training scale without labelled images. `window_m`: the
+    /// checkpoint's (recorded when it was trained on scenes of a known camera) unless given.
+    pub fn set_metric_window(&mut self, window_m: Option<f64>, focal_px: f64) -> Result<()> {
+        let Some(window_m) = window_m.or(self.crop.window_m) else {
+            return Err(InferError::Config(
+                "the checkpoint does not record its crop window in metres (it was trained on images \
+                 of an unknown camera): give the window's side on the table, e.g. --window-m 0.45"
+                    .into(),
+            ));
+        };
+        let crop = CropConfig { window_m: Some(window_m), focal_px: Some(focal_px), ..self.crop };
         crop.validate()?;
         self.crop = crop;
         Ok(())
@@ -215,5 +266,20 @@ mod tests {
             assert!(e.contains("window"), "{e}");
             assert_eq!(p.crop.window_px, Some(80.0));
         }
+        // A metric window: 0.05 m at 640 px focal length and 1 m is 32 px of this image.
+        let e = p.set_metric_window(None, 640.0).expect_err("no window in metres").to_string();
+        assert!(e.contains("--window-m"), "{e}");
+        p.crop.window_m = Some(0.05);
+        p.set_metric_window(None, 640.0).unwrap();
+        assert!((p.predict_sample(&sample).unwrap().transform.scale() - 1.0).abs() < 1e-12);
+        let near = Sample { depth: ndarray::Array2::from_elem((120, 160), 0.5), ..sample.clone() };
+        assert!((p.predict_sample(&near).unwrap().transform.scale() - 2.0).abs() < 1e-12);
+        p.set_metric_window(Some(0.1), 640.0).unwrap();
+        assert!((p.predict_sample(&sample).unwrap().transform.scale() - 2.0).abs() < 1e-12);
+        assert!(p.set_metric_window(Some(0.1), -1.0).is_err());
+        assert_eq!(p.crop.focal_px, Some(640.0), "a refused setting leaves the predictor as it was");
+        // A pixel window again ends the metric one.
+        p.set_window(80.0).unwrap();
+        assert!((p.predict_sample(&near).unwrap().transform.scale() - 2.5).abs() < 1e-12);
     }
 }

@@ -3,7 +3,7 @@
 //! (`grasp_infer::read_input`, `grasp_infer::predict_input`): this file only moves bytes.
 use crate::error::ServeError;
 use grasp_infer::grasps_json::SCHEMA_VERSION;
-use grasp_infer::{Calibration, ModelCheckpoint, PoseFrame, PredictOutput, Predictor, Sources};
+use grasp_infer::{Calibration, ModelCheckpoint, PoseFrame, PredictOutput, Predictor, Sources, WindowChoice};
 use grasp_net::Precision;
 use robot_pose::PoseConfig;
 use std::path::{Path, PathBuf};
@@ -20,9 +20,9 @@ pub struct ServeConfig {
     pub top_n: usize,
     pub device: Device,
     pub precision: Precision,
-    /// Test-time crop window in original pixels instead of the checkpoint's
-    /// (`Predictor::set_window`).
-    pub window_px: Option<f64>,
+    /// Test-time crop window instead of the checkpoint's (`Predictor::choose_window`; a metric
+    /// window takes the camera_info's focal length unless it names one).
+    pub window: WindowChoice,
 }
 
 impl ServeConfig {
@@ -36,7 +36,7 @@ impl ServeConfig {
             top_n: 5,
             device: Device::Cpu,
             precision: Precision::Fp32,
-            window_px: None,
+            window: WindowChoice::Checkpoint,
         }
     }
 }
@@ -78,15 +78,13 @@ impl GraspService {
         let ckpt = ModelCheckpoint::open(&cfg.checkpoint)?;
         let mut predictor = Predictor::from_checkpoint(&ckpt, cfg.device, cfg.precision)?;
         predictor.set_top_n(cfg.top_n);
-        if let Some(w) = cfg.window_px {
-            predictor.set_window(w)?;
-        }
         let calibration = Calibration {
             camera_info: cfg.camera_info.clone(),
             robot_from_camera: cfg.robot_from_camera.clone(),
             pose: cfg.pose,
         };
         let frame = calibration.load()?;
+        predictor.choose_window(cfg.window, Some(grasp_infer::predict::focal_px(&frame.camera)))?;
         let sidecar = ckpt.sidecar.display().to_string();
         Ok(Self { predictor: Mutex::new(predictor), frame, cfg, sidecar })
     }
@@ -105,8 +103,11 @@ impl GraspService {
             "model": p.net.model.name(),
             "input": p.input.name(),
             "crop_size_px": p.crop.size_px,
-            // The test-time window in original pixels (the checkpoint's, or `--window`).
-            "crop_window_px": p.crop.window(),
+            // The test-time window in original pixels (the checkpoint's, or `--window`); with
+            // `--window auto` each image's follows its depth (`crop_window_m` at `focal_px`).
+            "crop_window_px": p.crop.focal_px.is_none().then(|| p.crop.window()),
+            "crop_window_m": p.crop.focal_px.and(p.crop.window_m),
+            "focal_px": p.crop.focal_px,
             "top_n": self.cfg.top_n,
             "camera_info": self.cfg.camera_info.display().to_string(),
             "robot_from_camera": self.cfg.robot_from_camera.display().to_string(),

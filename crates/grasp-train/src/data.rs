@@ -109,6 +109,9 @@ pub struct RunData {
     pub dataset: Arc<CachedDataset>,
     pub split: Split,
     pub primary_len: usize,
+    /// The crop window's side in metres on the table, where the primary set's camera is known:
+    /// a generated synthetic set records it ([`grasp_dataset::synth::read_config`]).
+    pub window_m: Option<f64>,
 }
 
 impl std::fmt::Debug for RunData {
@@ -119,6 +122,7 @@ impl std::fmt::Debug for RunData {
 
 pub fn prepare(cfg: &TrainConfig, run_root: &Path) -> Result<RunData> {
     let primary = open_primary(&cfg.experiment.data, run_root)?;
+    let window_m = training_window_m(cfg, run_root);
     let primary_len = primary.len();
     if primary_len == 0 {
         return Err(TrainError::Config("the data set has no images".into()));
@@ -142,7 +146,21 @@ pub fn prepare(cfg: &TrainConfig, run_root: &Path) -> Result<RunData> {
     if split.train.is_empty() {
         return Err(TrainError::Config("the split leaves no training images".into()));
     }
-    Ok(RunData { dataset: Arc::new(CachedDataset::new(combined)), split, primary_len })
+    Ok(RunData { dataset: Arc::new(CachedDataset::new(combined)), split, primary_len, window_m })
+}
+
+/// The training window in metres: for a synthetic primary set, from the camera its settings
+/// file names; `None` for real data (no intrinsics come with Cornell or Jacquard).
+fn training_window_m(cfg: &TrainConfig, run_root: &Path) -> Option<f64> {
+    let data = &cfg.experiment.data;
+    if data.dataset != DatasetKind::Synthetic {
+        return None;
+    }
+    let dir = primary_dir(data, run_root)?;
+    let window_px = cfg.experiment.crop.window();
+    // The record is an extra: a settings file this version cannot read (written by an older
+    // generator) leaves the camera unknown rather than stopping the run.
+    grasp_dataset::synth::read_config(&dir).ok().flatten().map(|c| c.window_m(window_px))
 }
 
 /// Label maps of one sample, in the representation the network's heads need.

@@ -19,6 +19,9 @@ pub(crate) struct EpochRunner<'a> {
     pub(crate) layout: &'a RunLayout,
     pub(crate) loader: &'a grasp_dataset::Loader<Item>,
     pub(crate) batches: usize,
+    /// The training window's side in metres, recorded in the checkpoints' crop where the data
+    /// set's camera is known ([`crate::data::RunData::window_m`]).
+    pub(crate) window_m: Option<f64>,
 }
 
 impl EpochRunner<'_> {
@@ -151,27 +154,23 @@ pub(crate) fn end_epoch(
 }
 
 /// The epoch's log line, then `best` (if it is) and `last`.
-pub(crate) fn save_epoch(
-    cfg: &TrainConfig,
-    layout: &RunLayout,
-    engine: &Engine,
-    st: &State,
-    rec: &EpochRecord,
-) -> Result<()> {
+pub(crate) fn save_epoch(epochs: &EpochRunner, engine: &Engine, st: &State, rec: &EpochRecord) -> Result<()> {
+    let (cfg, layout) = (epochs.cfg, epochs.layout);
     // The log first: a kill before `last` switches is cut back to `last`'s epoch on resume.
     log::append(&layout.log(), rec)?;
     let step = engine.adam.step_count();
     if rec.best {
-        let m = meta(cfg, "best", rec.epoch, Some(rec), st, step);
+        let m = meta(cfg, epochs.window_m, "best", rec.epoch, Some(rec), st, step);
         checkpoint::save(&layout.checkpoints(), "best", &engine.vs, None, m)?;
     }
-    let m = meta(cfg, "last", rec.epoch, Some(rec), st, step);
+    let m = meta(cfg, epochs.window_m, "last", rec.epoch, Some(rec), st, step);
     checkpoint::save(&layout.checkpoints(), "last", &engine.vs, Some(&engine.adam), m)?;
     Ok(())
 }
 
 fn meta(
     cfg: &TrainConfig,
+    window_m: Option<f64>,
     role: &str,
     epoch: usize,
     rec: Option<&EpochRecord>,
@@ -187,7 +186,7 @@ fn meta(
         net: cfg.experiment.net.clone(),
         encode: cfg.experiment.encode_config(),
         decode: cfg.experiment.decode_config(),
-        crop: cfg.experiment.crop,
+        crop: grasp_dataset::CropConfig { window_m, ..cfg.experiment.crop },
         val_loss: rec.and_then(|r| r.val_loss),
         val_success: rec.and_then(|r| r.val_success),
         best_val_loss: st.best_val_loss,

@@ -8,7 +8,7 @@ use crate::error::{Result, TrainError};
 use grasp_core::Grasp;
 use grasp_dataset::CropTransform;
 use grasp_dataset::{CachedDataset, Dataset, DatasetFormat};
-use grasp_infer::Predictor;
+use grasp_infer::{Predictor, WindowChoice};
 use grasp_metrics::{EvalSummary, Evaluator, ImageRecord, SweepConfig};
 use grasp_net::Precision;
 use serde::{Deserialize, Serialize};
@@ -44,6 +44,12 @@ pub struct EvalReport {
     /// absent in reports written before it was recorded (and left out of them when rewritten).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub window_px: Option<f64>,
+    /// `--window auto`: the window's side on the table (metres) and the focal length (pixels)
+    /// each image's window was computed from (then `window_px` is absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub focal_px: Option<f64>,
 }
 
 #[derive(Clone, Debug)]
@@ -56,9 +62,10 @@ pub struct EvalOptions {
     /// blurred quality map must exceed it. [`BEST_GUESS_THRESHOLD`] keeps the best peak of every
     /// image however weak, so every image gets a grasp.
     pub peak_threshold: Option<f32>,
-    /// Overrides the checkpoint's test-time crop window (original pixels) in
-    /// [`evaluate_checkpoint`] ([`Predictor::set_window`]).
-    pub window_px: Option<f64>,
+    /// Overrides the checkpoint's test-time crop window in [`evaluate_checkpoint`]
+    /// ([`Predictor::choose_window`]; a metric window on a generated synthetic set takes the
+    /// generator's focal length unless it names one).
+    pub window: WindowChoice,
 }
 
 /// A peak threshold below any quality a (linear-headed) network outputs.
@@ -66,7 +73,13 @@ pub const BEST_GUESS_THRESHOLD: f32 = f32::MIN;
 
 impl Default for EvalOptions {
     fn default() -> Self {
-        Self { sweep: SweepConfig::default(), batch: 1, workers: 0, peak_threshold: None, window_px: None }
+        Self {
+            sweep: SweepConfig::default(),
+            batch: 1,
+            workers: 0,
+            peak_threshold: None,
+            window: WindowChoice::Checkpoint,
+        }
     }
 }
 
@@ -118,7 +131,9 @@ pub fn evaluate(
         checkpoint: None,
         code_version: code_version(),
         peak_threshold: Some(predictor.decode.threshold),
-        window_px: Some(predictor.crop.window()),
+        window_px: predictor.crop.focal_px.is_none().then(|| predictor.crop.window()),
+        window_m: predictor.crop.focal_px.and(predictor.crop.window_m),
+        focal_px: predictor.crop.focal_px,
     };
     Ok(EvalOutcome { report, records: evaluator.records().to_vec() })
 }
@@ -158,14 +173,20 @@ pub fn open_eval(req: &EvalRequest) -> Result<EvalSetup> {
     if let Some(t) = req.options.peak_threshold {
         predictor.decode.threshold = t;
     }
-    if let Some(w) = req.options.window_px {
-        predictor.set_window(w)?;
-    }
     let path = match (&req.path, req.dataset) {
         (Some(p), _) => p.clone(),
         (None, DatasetKind::Synthetic) => synthetic_dir_of(&ckpt)?,
         (None, d) => return Err(TrainError::Config(format!("--dataset {d} needs --path DIR"))),
     };
+    // A generated set names its camera (read only when asked for); real data sets come without
+    // intrinsics.
+    let camera_focal_px = match (req.options.window, req.dataset) {
+        (WindowChoice::Metric { focal_px: None, .. }, DatasetKind::Synthetic) => {
+            grasp_dataset::synth::read_config(&path)?.map(|c| c.camera().f_px)
+        }
+        _ => None,
+    };
+    predictor.choose_window(req.options.window, camera_focal_px)?;
     let format = match req.dataset {
         DatasetKind::Jacquard => DatasetFormat::Jacquard,
         _ => DatasetFormat::Cornell,

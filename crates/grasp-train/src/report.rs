@@ -71,6 +71,12 @@ pub fn render_markdown(
     if let Some(c) = &r.checkpoint {
         let _ = writeln!(m, "- checkpoint: `{c}`");
     }
+    if let (Some(w), Some(f)) = (r.window_m, r.focal_px) {
+        let _ = writeln!(
+            m,
+            "- test window: {w} m of table at a focal length of {f} px, each image's from its depth"
+        );
+    }
     let _ = writeln!(m, "- code version: {}", r.code_version);
     if let Some(meta) = meta {
         let c = &meta.config;

@@ -91,7 +91,7 @@ pub(crate) fn final_evaluation(
         batch: 1,
         workers: cfg.runtime.workers,
         peak_threshold: None,
-        window_px: None,
+        window: grasp_infer::WindowChoice::Checkpoint,
     };
     let mut out = evaluate(&predictor, cfg, &data.dataset, indices, &opts)?;
     out.report.dataset = cfg.experiment.data.dataset.to_string();

@@ -174,7 +174,8 @@ pub fn train_with(
         test_images: data.split.test.len(),
     });
 
-    let epochs = EpochRunner { cfg, layout: &layout, loader: &train_loader, batches };
+    let epochs =
+        EpochRunner { cfg, layout: &layout, loader: &train_loader, batches, window_m: data.window_m };
     let (epochs_done, stopped_early) =
         run_epochs(&epochs, &mut engine, val_loader.as_ref(), &mut st, &mut history, obs)?;
 
@@ -264,7 +265,7 @@ fn run_epochs(
         }
         end_epoch(cfg, layout, engine, st, &mut rec)?;
         rec.epoch_s = t0.elapsed().as_secs_f64();
-        save_epoch(cfg, layout, engine, st, &rec)?;
+        save_epoch(epochs, engine, st, &rec)?;
         obs.on_epoch(&rec);
         history.push(rec);
         epochs_done = epoch + 1;

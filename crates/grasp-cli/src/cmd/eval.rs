@@ -26,11 +26,8 @@ pub struct Args {
     /// GR-ConvNet's evaluation). `best-guess`: the best peak of every image, however weak.
     #[arg(long, value_name = "Q|best-guess", allow_hyphen_values = true)]
     pub peak_threshold: Option<PeakThreshold>,
-    /// Test-time crop window side in original pixels, resampled to the net's input (default the
-    /// checkpoint's). For a camera that shows objects at another scale than the training images;
-    /// `grasp calibrate-window` picks it from labelled images.
-    #[arg(long, value_name = "PX", value_parser = super::window_px, allow_hyphen_values = true)]
-    pub window: Option<f64>,
+    #[command(flatten)]
+    pub window: super::WindowArgs,
     #[arg(long, default_value = "fp32")]
     pub precision: Precision,
     #[arg(long, default_value = "cpu")]
@@ -81,7 +78,7 @@ pub fn run(a: Args) -> Result<()> {
         options: EvalOptions {
             batch: a.batch.max(1),
             peak_threshold: a.peak_threshold.map(|t| t.0),
-            window_px: a.window,
+            window: a.window.choice()?,
             ..EvalOptions::default()
         },
     };
@@ -130,6 +127,9 @@ pub fn run(a: Args) -> Result<()> {
     );
     if let Some(w) = out.report.window_px {
         println!("crop window: {w} px (resampled to the net's input)");
+    }
+    if let (Some(m), Some(f)) = (out.report.window_m, out.report.focal_px) {
+        println!("crop window: {m} m of table at a focal length of {f} px (each image's from its depth)");
     }
     println!("report:  {}", md.display());
     for p in plots {

@@ -31,6 +31,63 @@ pub(crate) fn window_px(s: &str) -> Result<f64, String> {
     }
 }
 
+/// `--window PX|auto`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum WindowArg {
+    Px(f64),
+    Auto,
+}
+
+fn window_arg(s: &str) -> Result<WindowArg, String> {
+    if s.eq_ignore_ascii_case("auto") {
+        return Ok(WindowArg::Auto);
+    }
+    window_px(s).map(WindowArg::Px).map_err(|e| format!("{e} or `auto`"))
+}
+
+/// A number above 0 (`--window-m`, `--focal-px`).
+fn positive(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err(format!("expected a number above 0, got {s:?}")),
+    }
+}
+
+/// The test-time crop window flags of `eval`, `predict` and `serve` (one home).
+#[derive(clap::Args, Debug, Clone)]
+pub struct WindowArgs {
+    /// Test-time crop window: its side in original pixels, resampled to the net's input (default
+    /// the checkpoint's; `grasp calibrate-window` picks one from labelled images), or `auto`: each
+    /// image's window from its depth and the camera's focal length, so that objects look as large
+    /// to the net as in training (`--window-m` metres of table at the image centre)
+    #[arg(long, value_name = "PX|auto", value_parser = window_arg, allow_hyphen_values = true)]
+    pub window: Option<WindowArg>,
+    /// With --window auto: the window's side on the table in metres (default the checkpoint's,
+    /// recorded when it was trained on synthetic scenes: 0.45 for the main job)
+    #[arg(long, value_name = "M", value_parser = positive, allow_hyphen_values = true)]
+    pub window_m: Option<f64>,
+    /// With --window auto: the camera's focal length in pixels (default the --camera-info file's,
+    /// or a generated synthetic set's own)
+    #[arg(long, value_name = "PX", value_parser = positive, allow_hyphen_values = true)]
+    pub focal_px: Option<f64>,
+}
+
+impl WindowArgs {
+    pub fn choice(&self) -> anyhow::Result<grasp_infer::WindowChoice> {
+        use grasp_infer::WindowChoice;
+        match self.window {
+            Some(WindowArg::Auto) => {
+                Ok(WindowChoice::Metric { window_m: self.window_m, focal_px: self.focal_px })
+            }
+            _ if self.window_m.is_some() || self.focal_px.is_some() => {
+                anyhow::bail!("--window-m and --focal-px size the window with --window auto; add it")
+            }
+            Some(WindowArg::Px(w)) => Ok(WindowChoice::Px(w)),
+            None => Ok(WindowChoice::Checkpoint),
+        }
+    }
+}
+
 /// A count flag that must be at least 1 (`--top-n 0`, `--batch 0` were taken silently as 1).
 pub(crate) fn at_least_one(s: &str) -> Result<usize, String> {
     match s.parse::<usize>() {

@@ -37,11 +37,8 @@ pub struct Args {
     /// What the depth values measure: z along the optical axis, or range along the ray (Cornell d.tiff).
     #[arg(long, value_enum, default_value_t = DepthKindArg::Z)]
     pub depth_kind: DepthKindArg,
-    /// Test-time crop window side in original pixels, resampled to the net's input (default the
-    /// checkpoint's). For a camera that shows objects at another scale than the training images;
-    /// `grasp calibrate-window` picks it from labelled images.
-    #[arg(long, value_name = "PX", value_parser = super::window_px, allow_hyphen_values = true)]
-    pub window: Option<f64>,
+    #[command(flatten)]
+    pub window: super::WindowArgs,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
@@ -77,7 +74,7 @@ pub fn run(a: Args) -> Result<()> {
         device: a.device.device()?,
         overlay: a.overlay.clone(),
         calibration,
-        window_px: a.window,
+        window: a.window.choice()?,
     };
     let out =
         grasp_infer::predict_files(&req).with_context(|| format!("predicting on {}", a.rgb.display()))?;

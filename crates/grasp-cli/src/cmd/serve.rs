@@ -44,11 +44,8 @@ pub struct ServiceArgs {
     /// libtorch threads (default: libtorch's choice).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Test-time crop window side in original pixels, resampled to the net's input (default the
-    /// checkpoint's). For a camera that shows objects at another scale than the training images;
-    /// `grasp calibrate-window` picks it from labelled images.
-    #[arg(long, value_name = "PX", value_parser = super::window_px, allow_hyphen_values = true)]
-    pub window: Option<f64>,
+    #[command(flatten)]
+    pub window: super::WindowArgs,
 }
 
 impl ServiceArgs {
@@ -62,7 +59,7 @@ impl ServiceArgs {
             top_n: self.top_n.max(1),
             device: self.device.device()?,
             precision: self.precision,
-            window_px: self.window,
+            window: self.window.choice()?,
             ..ServeConfig::new(
                 self.checkpoint.clone(),
                 self.camera_info.clone(),

@@ -52,6 +52,28 @@ pub fn generate(out: &Path, cfg: &SynthConfig) -> Result<SynthSummary, DatasetEr
     Ok(summary)
 }
 
+/// The generator settings a `generate`d folder was made with (its [`SUMMARY_FILE`]); `None` for
+/// a folder without one (a real data set).
+pub fn read_config(dir: &Path) -> Result<Option<SynthConfig>, DatasetError> {
+    let path = dir.join(SUMMARY_FILE);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(DatasetError::io(&path, e)),
+    };
+    #[derive(serde::Deserialize)]
+    struct Doc {
+        config: SynthConfig,
+    }
+    let doc: Doc = serde_json::from_str(&text).map_err(|e| DatasetError::MalformedLine {
+        path: path.clone(),
+        line: e.line(),
+        text: e.to_string(),
+        expected: "the settings `grasp synth` writes (a JSON object with \"config\")",
+    })?;
+    Ok(Some(doc.config))
+}
+
 fn write_scene(out: &Path, index: usize, s: &SynthScene, cfg: &SynthConfig) -> Result<(), DatasetError> {
     let dir = out.join(folder(index));
     std::fs::create_dir_all(&dir).map_err(|e| DatasetError::io(&dir, e))?;

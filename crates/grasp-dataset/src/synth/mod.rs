@@ -8,7 +8,7 @@ mod render;
 mod scene;
 mod shapes;
 
-pub use dataset::{generate, SynthDataset, SynthSummary, SUMMARY_FILE};
+pub use dataset::{generate, read_config, SynthDataset, SynthSummary, SUMMARY_FILE};
 pub use render::Camera;
 pub use scene::{ObjectKind, MAX_OPENING_M};
 
@@ -101,6 +101,14 @@ impl SynthConfig {
             cx: (cols as f64 - 1.0) / 2.0,
             cy: (rows as f64 - 1.0) / 2.0,
         }
+    }
+
+    /// The side in metres, on the table under the image centre at the mean table distance, of a
+    /// window of `window_px` pixels: what a net trained on these scenes with that window sees
+    /// ([`crate::CropConfig::window_m`]).
+    pub fn window_m(&self, window_px: f64) -> f64 {
+        let (d0, d1) = self.table_distance_m;
+        window_px * 0.5 * (d0 + d1) / self.camera().f_px
     }
 
     fn validate(&self) -> Result<(), DatasetError> {

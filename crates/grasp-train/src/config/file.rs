@@ -153,7 +153,12 @@ impl TryFrom<ConfigFile> for TrainConfig {
             data: f.data,
             net: f.net,
             labels: f.labels,
-            crop: CropConfig { size_px: f.size, mode: f.test_crop, window_px: f.window_px },
+            crop: CropConfig {
+                size_px: f.size,
+                mode: f.test_crop,
+                window_px: f.window_px,
+                ..CropConfig::default()
+            },
             augment: f.augment,
             sigma_a: f.sigma_a,
             schedule,

@@ -47,7 +47,12 @@ impl TrainConfig {
             data,
             net: NetConfig::paper(4),
             labels: LabelMode::Ggt,
-            crop: CropConfig { size_px: 224, mode: CropMode::ImageCentre, window_px },
+            crop: CropConfig {
+                size_px: 224,
+                mode: CropMode::ImageCentre,
+                window_px,
+                ..CropConfig::default()
+            },
             augment: AugmentConfig::paper(),
             sigma_a: 1.0,
             schedule,
