@@ -75,15 +75,14 @@ impl CropConfig {
             )));
         }
         let max = 16.0 * MAX_CROP_SIZE_PX as f64;
-        for (value, what, max) in [
-            (self.window_px, "crop window {} px", max),
-            (self.window_m, "crop window {} m", MAX_WINDOW_M),
-            (self.focal_px, "focal length {} px", MAX_FOCAL_PX),
+        for (value, what, unit, max) in [
+            (self.window_px, "crop window", "px", max),
+            (self.window_m, "crop window", "m", MAX_WINDOW_M),
+            (self.focal_px, "focal length", "px", MAX_FOCAL_PX),
         ] {
             if let Some(v) = value.filter(|v| !(v.is_finite() && *v > 0.0 && *v <= max)) {
                 return Err(crate::DatasetError::InvalidArgument(format!(
-                    "{} is out of range: expected a number in (0, {max}]",
-                    what.replace("{}", &v.to_string())
+                    "{what} {v} {unit} is out of range: expected a number in (0, {max}]"
                 )));
             }
         }

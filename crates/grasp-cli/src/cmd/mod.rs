@@ -59,15 +59,15 @@ pub struct WindowArgs {
     /// Test-time crop window: its side in original pixels, resampled to the net's input (default
     /// the checkpoint's; `grasp calibrate-window` picks one from labelled images), or `auto`: each
     /// image's window from its depth and the camera's focal length, so that objects look as large
-    /// to the net as in training (`--window-m` metres of table at the image centre)
+    /// to the net as in training (`--window-m` metres of table at the image centre).
     #[arg(long, value_name = "PX|auto", value_parser = window_arg, allow_hyphen_values = true)]
     pub window: Option<WindowArg>,
     /// With --window auto: the window's side on the table in metres (default the checkpoint's,
-    /// recorded when it was trained on synthetic scenes: 0.45 for the main job)
+    /// recorded when it was trained on synthetic scenes: 0.45 for the main job).
     #[arg(long, value_name = "M", value_parser = positive, allow_hyphen_values = true)]
     pub window_m: Option<f64>,
     /// With --window auto: the camera's focal length in pixels (default the --camera-info file's,
-    /// or a generated synthetic set's own)
+    /// or a generated synthetic set's own).
     #[arg(long, value_name = "PX", value_parser = positive, allow_hyphen_values = true)]
     pub focal_px: Option<f64>,
 }

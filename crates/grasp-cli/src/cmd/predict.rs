@@ -83,11 +83,12 @@ pub fn run(a: Args) -> Result<()> {
         return Ok(());
     }
     println!(
-        "{} grasps in {} ({}x{} px), {:.1} ms",
+        "{} grasps in {} ({}x{} px; crop window {:.1} px), {:.1} ms",
         out.grasps.len(),
         out.rgb,
         out.image_cols,
         out.image_rows,
+        out.crop_window_px,
         out.wall_ms
     );
     for g in &out.grasps {
