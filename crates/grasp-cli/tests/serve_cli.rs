@@ -87,8 +87,11 @@ fn assert_valid(doc: &Value, what: &str) {
 }
 
 fn predict(s: &Setup, extra: &[&str]) -> Value {
-    let mut args: Vec<std::ffi::OsString> =
-        vec!["predict".into(), "--checkpoint".into(), s.path("run").into()];
+    predict_on(s, &s.path("run"), extra)
+}
+
+fn predict_on(s: &Setup, checkpoint: &std::path::Path, extra: &[&str]) -> Value {
+    let mut args: Vec<std::ffi::OsString> = vec!["predict".into(), "--checkpoint".into(), checkpoint.into()];
     for (flag, f) in [("--rgb", sample("r.png")), ("--depth", sample("d.tiff"))] {
         args.extend([flag.into(), f.into_os_string()]);
     }
@@ -148,10 +151,14 @@ impl Drop for Served {
 }
 
 fn serve(s: &Setup, extra: &[&str]) -> Served {
+    serve_on(s, &s.path("run"), extra)
+}
+
+fn serve_on(s: &Setup, checkpoint: &std::path::Path, extra: &[&str]) -> Served {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_grasp"));
     cmd.args(["serve", "--port", "0", "--top-n", "3", "--depth-kind", "range", "--threads", "2"])
         .arg("--checkpoint")
-        .arg(s.path("run"))
+        .arg(checkpoint)
         .args(s.calibration())
         .args(extra)
         .stdout(Stdio::piped())
@@ -297,6 +304,34 @@ fn auto_windows_take_the_focal_length_of_the_camera_info() {
     assert_eq!(status, 200, "{answer}");
     assert_eq!(answer["crop_window_px"], auto["crop_window_px"]);
     close(&answer["grasps"], &auto["grasps"], "grasps");
+}
+
+/// A checkpoint that records its window in metres (as runs on generated scenes do): with a
+/// camera_info, predict and serve size each image's window from it unless told otherwise.
+#[test]
+fn a_checkpoint_that_knows_its_metres_follows_the_camera_by_default() {
+    let s = setup();
+    let (from, dir) = (s.path("run/checkpoints"), s.path("metric"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut meta: Value =
+        serde_json::from_str(&std::fs::read_to_string(from.join("best.json")).unwrap()).unwrap();
+    meta["crop"]["window_m"] = Value::from(0.3);
+    let weights = meta["weights_file"].as_str().unwrap().to_string();
+    std::fs::copy(from.join(&weights), dir.join(&weights)).unwrap();
+    std::fs::write(dir.join("best.json"), serde_json::to_string_pretty(&meta).unwrap()).unwrap();
+    let ckpt = dir.join("best.json");
+
+    let default = predict_on(s, &ckpt, &[]);
+    let auto = predict(s, &["--window", "auto", "--window-m", "0.3"]);
+    assert_eq!(default["crop_window_px"], auto["crop_window_px"], "{default}");
+    assert_ne!(default["crop_window_px"], Value::from(224.0));
+    let fixed = predict_on(s, &ckpt, &["--window", "checkpoint"]);
+    assert_eq!(fixed["crop_window_px"], Value::from(224.0), "{fixed}");
+
+    let server = serve_on(s, &ckpt, &[]);
+    let mut health = grasp_serve::bench::client().get(format!("{}/health", server.base)).call().unwrap();
+    let health: Value = serde_json::from_str(&health.body_mut().read_to_string().unwrap()).unwrap();
+    assert_eq!((&health["crop_window_m"], &health["focal_px"]), (&Value::from(0.3), &Value::from(585.0)));
 }
 
 #[test]

@@ -43,9 +43,13 @@ pub struct SamplePrediction {
 /// The test-time crop window a user asked for (`--window PX|auto`, `--window-m`, `--focal-px`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum WindowChoice {
-    /// The checkpoint's.
+    /// The checkpoint's pixel window.
     #[default]
     Checkpoint,
+    /// For a known camera (`predict` and `serve` with a camera_info): [`WindowChoice::Metric`]
+    /// with the checkpoint's metres where it records them, else the checkpoint's pixel window.
+    /// A camera other than the training one sees objects at the training scale only this way.
+    ForCamera,
     /// A side in original pixels ([`Predictor::set_window`]).
     Px(f64),
     /// Each image's window from its depth ([`Predictor::set_metric_window`]): `window_m` metres
@@ -60,6 +64,10 @@ impl Predictor {
     pub fn choose_window(&mut self, choice: WindowChoice, camera_focal_px: Option<f64>) -> Result<()> {
         match choice {
             WindowChoice::Checkpoint => Ok(()),
+            WindowChoice::ForCamera => match (self.crop.window_m, camera_focal_px) {
+                (Some(_), Some(f)) => self.set_metric_window(None, f),
+                _ => Ok(()),
+            },
             WindowChoice::Px(w) => self.set_window(w),
             WindowChoice::Metric { window_m, focal_px } => {
                 let focal_px = focal_px.or(camera_focal_px).ok_or_else(|| {
@@ -269,7 +277,14 @@ mod tests {
         // A metric window: 0.05 m at 640 px focal length and 1 m is 32 px of this image.
         let e = p.set_metric_window(None, 640.0).expect_err("no window in metres").to_string();
         assert!(e.contains("--window-m"), "{e}");
+        p.choose_window(WindowChoice::ForCamera, Some(640.0)).unwrap();
+        assert_eq!(p.crop.focal_px, None, "no metres recorded: the pixel window stays");
         p.crop.window_m = Some(0.05);
+        p.choose_window(WindowChoice::ForCamera, None).unwrap();
+        assert_eq!(p.crop.focal_px, None, "no camera: the pixel window stays");
+        p.choose_window(WindowChoice::ForCamera, Some(640.0)).unwrap();
+        assert_eq!(p.crop.focal_px, Some(640.0), "metres and a camera: the metric window");
+        p.set_window(80.0).unwrap();
         p.set_metric_window(None, 640.0).unwrap();
         assert!((p.predict_sample(&sample).unwrap().transform.scale() - 1.0).abs() < 1e-12);
         let near = Sample { depth: ndarray::Array2::from_elem((120, 160), 0.5), ..sample.clone() };

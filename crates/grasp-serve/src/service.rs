@@ -20,8 +20,8 @@ pub struct ServeConfig {
     pub top_n: usize,
     pub device: Device,
     pub precision: Precision,
-    /// Test-time crop window instead of the checkpoint's (`Predictor::choose_window`; a metric
-    /// window takes the camera_info's focal length unless it names one).
+    /// Test-time crop window (`Predictor::choose_window`; a metric window takes the camera_info's
+    /// focal length unless it names one). `ServeConfig::new`: `ForCamera`.
     pub window: WindowChoice,
 }
 
@@ -36,7 +36,7 @@ impl ServeConfig {
             top_n: 5,
             device: Device::Cpu,
             precision: Precision::Fp32,
-            window: WindowChoice::Checkpoint,
+            window: WindowChoice::ForCamera,
         }
     }
 }

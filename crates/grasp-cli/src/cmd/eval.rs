@@ -78,7 +78,7 @@ pub fn run(a: Args) -> Result<()> {
         options: EvalOptions {
             batch: a.batch.max(1),
             peak_threshold: a.peak_threshold.map(|t| t.0),
-            window: a.window.choice()?,
+            window: a.window.choice(grasp_infer::WindowChoice::Checkpoint)?,
             ..EvalOptions::default()
         },
     };

@@ -31,18 +31,20 @@ pub(crate) fn window_px(s: &str) -> Result<f64, String> {
     }
 }
 
-/// `--window PX|auto`.
+/// `--window PX|auto|checkpoint`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum WindowArg {
     Px(f64),
     Auto,
+    Checkpoint,
 }
 
 fn window_arg(s: &str) -> Result<WindowArg, String> {
-    if s.eq_ignore_ascii_case("auto") {
-        return Ok(WindowArg::Auto);
+    match s.to_ascii_lowercase().as_str() {
+        "auto" => Ok(WindowArg::Auto),
+        "checkpoint" => Ok(WindowArg::Checkpoint),
+        _ => window_px(s).map(WindowArg::Px).map_err(|e| format!("{e}, `auto` or `checkpoint`")),
     }
-    window_px(s).map(WindowArg::Px).map_err(|e| format!("{e} or `auto`"))
 }
 
 /// A number above 0 (`--window-m`, `--focal-px`).
@@ -56,11 +58,13 @@ fn positive(s: &str) -> Result<f64, String> {
 /// The test-time crop window flags of `eval`, `predict` and `serve` (one home).
 #[derive(clap::Args, Debug, Clone)]
 pub struct WindowArgs {
-    /// Test-time crop window: its side in original pixels, resampled to the net's input (default
-    /// the checkpoint's; `grasp calibrate-window` picks one from labelled images), or `auto`: each
-    /// image's window from its depth and the camera's focal length, so that objects look as large
-    /// to the net as in training (`--window-m` metres of table at the image centre).
-    #[arg(long, value_name = "PX|auto", value_parser = window_arg, allow_hyphen_values = true)]
+    /// Test-time crop window: its side in original pixels, resampled to the net's input
+    /// (`grasp calibrate-window` picks one from labelled images); `auto`: each image's window from
+    /// its depth and the camera's focal length, so that objects look as large to the net as in
+    /// training (`--window-m` metres of table at the image centre); or `checkpoint`: the
+    /// checkpoint's pixel window. Default: `auto` in `predict` and `serve` when the checkpoint
+    /// records its metres and --camera-info gives the focal length, else `checkpoint`.
+    #[arg(long, value_name = "PX|auto|checkpoint", value_parser = window_arg, allow_hyphen_values = true)]
     pub window: Option<WindowArg>,
     /// With --window auto: the window's side on the table in metres (default the checkpoint's,
     /// recorded when it was trained on synthetic scenes: 0.45 for the main job).
@@ -73,7 +77,9 @@ pub struct WindowArgs {
 }
 
 impl WindowArgs {
-    pub fn choice(&self) -> anyhow::Result<grasp_infer::WindowChoice> {
+    /// The choice the flags make; `default` without `--window` (`ForCamera` for the commands
+    /// that act for a camera, `Checkpoint` for `eval`, whose figures must match training's).
+    pub fn choice(&self, default: grasp_infer::WindowChoice) -> anyhow::Result<grasp_infer::WindowChoice> {
         use grasp_infer::WindowChoice;
         match self.window {
             Some(WindowArg::Auto) => {
@@ -83,7 +89,8 @@ impl WindowArgs {
                 anyhow::bail!("--window-m and --focal-px size the window with --window auto; add it")
             }
             Some(WindowArg::Px(w)) => Ok(WindowChoice::Px(w)),
-            None => Ok(WindowChoice::Checkpoint),
+            Some(WindowArg::Checkpoint) => Ok(WindowChoice::Checkpoint),
+            None => Ok(default),
         }
     }
 }

@@ -74,7 +74,7 @@ pub fn run(a: Args) -> Result<()> {
         device: a.device.device()?,
         overlay: a.overlay.clone(),
         calibration,
-        window: a.window.choice()?,
+        window: a.window.choice(grasp_infer::WindowChoice::ForCamera)?,
     };
     let out =
         grasp_infer::predict_files(&req).with_context(|| format!("predicting on {}", a.rgb.display()))?;

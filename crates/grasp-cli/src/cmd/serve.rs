@@ -59,7 +59,7 @@ impl ServiceArgs {
             top_n: self.top_n.max(1),
             device: self.device.device()?,
             precision: self.precision,
-            window: self.window.choice()?,
+            window: self.window.choice(grasp_infer::WindowChoice::ForCamera)?,
             ..ServeConfig::new(
                 self.checkpoint.clone(),
                 self.camera_info.clone(),
