@@ -145,3 +145,35 @@ fn a_generated_folder_records_its_camera() {
     let e = read_config(tmp.path()).unwrap_err().to_string();
     assert!(e.contains("synth.json, line 2"), "{e}");
 }
+
+/// `backdrop` changes what lies around the objects and nothing else: the same seed keeps the
+/// objects, their mask and their grasps (the random negative on the empty table may move: the
+/// holes at the table's edges draw from the scene's generator), while the table ends somewhere in most scenes (its
+/// edge shows as a change of colour beyond the objects) and the settings file records it.
+#[test]
+fn a_backdrop_keeps_the_objects_and_ends_the_table() {
+    let plain = small(6, 21);
+    let walled = SynthConfig { backdrop: true, ..plain.clone() };
+    let mut changed = 0;
+    for i in 0..6 {
+        let (a, b) = (render_scene(&plain, i).unwrap(), render_scene(&walled, i).unwrap());
+        assert_eq!(a.positives, b.positives, "scene {i}");
+        let same_mask = a.mask.iter().zip(b.mask.iter()).filter(|(x, y)| x == y).count();
+        // Only the objects' shadows on the floor may differ; the mask is the objects'.
+        assert!(same_mask as f64 > 0.99 * a.mask.len() as f64, "scene {i}: mask changed");
+        let off: usize = a.rgb.iter().zip(b.rgb.iter()).filter(|(x, y)| x.abs_diff(**y) > 40).count();
+        changed += usize::from(off > a.rgb.len() / 20);
+    }
+    assert!(changed >= 3, "only {changed} of 6 scenes show the table's edge");
+    let tmp = TempDir::new("synth-backdrop");
+    generate(tmp.path(), &SynthConfig { count: 1, ..walled.clone() }).unwrap();
+    assert!(read_config(tmp.path()).unwrap().expect("settings").backdrop);
+    let config_of = |dir: &std::path::Path| {
+        let text = std::fs::read_to_string(dir.join(SUMMARY_FILE)).unwrap();
+        serde_json::from_str::<serde_json::Value>(&text).unwrap()["config"].clone()
+    };
+    assert_eq!(config_of(tmp.path())["backdrop"], serde_json::json!(true));
+    generate(&tmp.path().join("plain"), &SynthConfig { count: 1, ..plain }).unwrap();
+    let c = config_of(&tmp.path().join("plain"));
+    assert!(c.get("backdrop").is_none(), "an endless table writes the settings as before: {c}");
+}

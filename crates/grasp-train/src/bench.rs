@@ -116,6 +116,7 @@ pub(crate) fn bench_dataset(cfg: &BenchTrainConfig) -> Result<(PathBuf, Arc<Cach
                 seed: cfg.seed,
                 image_width_px: 640,
                 objects: (1, 4),
+                backdrop: false,
             };
             let dir = std::env::temp_dir().join("grasp-bench-train").join(spec.cache_key());
             ensure_synthetic(&dir, &spec)?;

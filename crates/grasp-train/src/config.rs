@@ -96,6 +96,9 @@ pub struct SynthSpec {
     /// Objects per scene, least and most (Cornell and Jacquard show one).
     #[serde(default = "default_objects")]
     pub objects: (usize, usize),
+    /// A finite table with floor and wall around it (`SynthConfig::backdrop`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub backdrop: bool,
 }
 
 impl SynthSpec {
@@ -106,18 +109,21 @@ impl SynthSpec {
             size_px: self.image_width_px,
             min_objects: self.objects.0,
             max_objects: self.objects.1,
+            backdrop: self.backdrop,
             ..Default::default()
         }
     }
 
     /// Folder name that identifies the generated set, so a cache can be reused safely.
     pub fn cache_key(&self) -> String {
-        let base = format!("synth-n{}-s{}-w{}", self.count, self.seed, self.image_width_px);
-        if self.objects == default_objects() {
-            base
-        } else {
-            format!("{base}-o{}-{}", self.objects.0, self.objects.1)
+        let mut key = format!("synth-n{}-s{}-w{}", self.count, self.seed, self.image_width_px);
+        if self.objects != default_objects() {
+            key += &format!("-o{}-{}", self.objects.0, self.objects.1);
         }
+        if self.backdrop {
+            key += "-b";
+        }
+        key
     }
 }
 

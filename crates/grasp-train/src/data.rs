@@ -134,6 +134,7 @@ pub fn prepare(cfg: &TrainConfig, run_root: &Path) -> Result<RunData> {
             seed: cfg.experiment.data.synth.seed.wrapping_add(1_000_003),
             image_width_px: cfg.experiment.data.synth.image_width_px,
             objects: cfg.experiment.data.synth.objects,
+            backdrop: cfg.experiment.data.synth.backdrop,
         };
         let dir = default_synthetic_dir(&run_root.join("data-extra").join(spec.cache_key()), &spec);
         ensure_synthetic(&dir, &spec)?;

@@ -68,7 +68,7 @@ mod tests {
     use crate::config::default_objects;
 
     fn spec(count: usize, seed: u64) -> SynthSpec {
-        SynthSpec { count, seed, image_width_px: 160, objects: default_objects() }
+        SynthSpec { count, seed, image_width_px: 160, objects: default_objects(), backdrop: false }
     }
 
     #[test]
@@ -83,6 +83,14 @@ mod tests {
             default_synthetic_dir_in(Some(&cache), &legacy, &spec(3, 8)),
             "keyed by the scenes"
         );
+        let walled = SynthSpec { backdrop: true, ..spec(3, 7) };
+        assert_eq!(walled.cache_key(), format!("{}-b", s.cache_key()), "a backdrop is other scenes");
+        assert!(walled.synth_config().backdrop && !s.synth_config().backdrop);
+        // Settings written before the backdrop existed read back as an endless table.
+        let old: SynthSpec =
+            serde_json::from_str(r#"{"count": 3, "seed": 7, "image_width_px": 160}"#).unwrap();
+        assert_eq!(old, s);
+        assert!(!serde_json::to_string(&s).unwrap().contains("backdrop"), "fingerprints stay as they were");
         assert_eq!(default_synthetic_dir_in(None, &legacy, &s), legacy, "no cache folder: the run's own");
         std::fs::create_dir_all(&legacy).unwrap();
         std::fs::write(legacy.join("synth.json"), "{}").unwrap();

@@ -23,6 +23,10 @@ pub struct Args {
     /// Camera looking straight down from 0.55-0.68 m instead of Cornell's oblique view at ~1.1 m.
     #[arg(long)]
     pub top_down: bool,
+    /// A finite table with the floor beyond its edges and, in half the scenes, a wall behind it
+    /// (default: an endless table). The objects, camera and light stay those of the same seed.
+    #[arg(long)]
+    pub backdrop: bool,
     /// Also write the point clouds pcdXXXX.txt (large).
     #[arg(long)]
     pub write_pcd: bool,
@@ -40,6 +44,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         min_objects: args.min_objects,
         max_objects: args.max_objects,
         write_pcd: args.write_pcd,
+        backdrop: args.backdrop,
         ..base
     };
     let started = std::time::Instant::now();

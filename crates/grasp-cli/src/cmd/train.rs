@@ -125,6 +125,10 @@ pub struct Args {
     /// Seed of the synthetic scenes (default 0: the same data whatever --seed).
     #[arg(long, value_name = "S")]
     pub synthetic_seed: Option<u64>,
+    /// Synthetic scenes with a finite table, the floor beyond it and sometimes a wall (`grasp
+    /// synth --backdrop`), for the data set and for --extra-synthetic.
+    #[arg(long)]
+    pub synthetic_backdrop: bool,
     /// Add N synthetic scenes to the training part (e.g. to train on real Cornell plus synthetic).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub extra_synthetic: usize,

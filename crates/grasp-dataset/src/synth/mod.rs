@@ -2,6 +2,7 @@
 //! is the same on every machine and with any number of threads. Written in the Cornell layout
 //! (`ROOT/NN/pcdXXXX{r.png, d.tiff, cpos.txt, cneg.txt}` plus `pcdXXXXmask.png`), so the Cornell
 //! loader reads it back; `d.tiff` keeps the sensor holes (0), which the loader inpaints.
+mod backdrop;
 mod dataset;
 mod geom;
 mod render;
@@ -51,6 +52,11 @@ pub struct SynthConfig {
     pub write_mask: bool,
     /// Leave `d.tiff` out (then the loader builds depth from the point cloud).
     pub write_depth_tiff: bool,
+    /// A finite table with the floor beyond its edges and sometimes a wall behind it
+    /// ([`backdrop`]), instead of an endless table. Drawn from a generator of its own, so scene
+    /// `i` keeps its objects, camera and look whichever way this is set.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub backdrop: bool,
 }
 
 impl Default for SynthConfig {
@@ -72,6 +78,7 @@ impl Default for SynthConfig {
             write_pcd: false,
             write_mask: true,
             write_depth_tiff: true,
+            backdrop: false,
         }
     }
 }
@@ -200,6 +207,9 @@ impl SynthScene {
     }
 }
 
+/// Salt of the backdrop's generator (`scene_rng(seed ^ BACKDROP_STREAM, index)`).
+const BACKDROP_STREAM: u64 = 0xBAC4_D60F_0000_0001;
+
 fn scene_rng(seed: u64, index: usize) -> ChaCha8Rng {
     let mut z = seed.wrapping_add((index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)) ^ 0x5EED_5EED;
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -260,7 +270,11 @@ pub fn render_scene(cfg: &SynthConfig, index: usize) -> Result<SynthScene, Datas
         projector_baseline_m: 0.075,
         rgb_noise: 2.0,
     };
-    let r = render::render(&cam, &table, &objects, &look, &sensor, &mut rng);
+    let backdrop = cfg.backdrop.then(|| {
+        let mut own = scene_rng(cfg.seed ^ BACKDROP_STREAM, index);
+        backdrop::Backdrop::random(&mut own, &table, &objects, table_rgb, look.texture)
+    });
+    let r = render::render(&cam, &table, backdrop.as_ref(), &objects, &look, &sensor, &mut rng);
     let (positives, negatives) = annotate(&cam, &table, &objects, &r.ids, &mut rng);
     Ok(SynthScene {
         id: sample_id(index),

@@ -1,7 +1,8 @@
 //! Ray-cast RGB-D rendering of a scene as a Kinect-like sensor at 0.5-0.7 m sees it: range depth
 //! (as Cornell's `d.tiff`), sensor noise and quantisation, holes where the projector is occluded,
 //! at depth edges and in small random blobs; RGB with Lambert and specular shading, cast shadows,
-//! a textured table and pixel noise.
+//! a textured table (endless, or a finite one with floor and wall: [`Backdrop`]) and pixel noise.
+use super::backdrop::{Backdrop, MAX_RANGE_M};
 use super::geom::{Prim, V3};
 use super::scene::{SceneObject, Table, WorldGrasp};
 use grasp_core::{GraspRect, Point};
@@ -124,6 +125,7 @@ fn blocked(prims: &[Prim], origin: V3, dir: V3, max_t: f64) -> bool {
 pub fn render(
     cam: &Camera,
     table: &Table,
+    backdrop: Option<&Backdrop>,
     objects: &[SceneObject],
     look: &Look,
     sensor: &SensorModel,
@@ -131,15 +133,7 @@ pub fn render(
 ) -> Rendered {
     let (rows, cols) = (cam.rows, cam.cols);
     let prims: Vec<Prim> = objects.iter().flat_map(|o| o.prims.iter().copied()).collect();
-    let mut t_buf = Array2::<f64>::zeros((rows, cols));
-    let mut n_buf = Array2::<V3>::from_elem((rows, cols), table.up);
-    let mut prim_buf = Array2::<i32>::from_elem((rows, cols), -1);
-    for i in 0..rows {
-        for j in 0..cols {
-            let d = cam.ray(j as f64, i as f64);
-            t_buf[(i, j)] = table.origin.dot(table.up) / d.dot(table.up);
-        }
-    }
+    let (mut t_buf, mut n_buf, mut prim_buf) = background(cam, table, backdrop);
     // Objects: test only the pixels inside each primitive's projected bounding box.
     for (k, p) in prims.iter().enumerate() {
         let pts: Vec<Point> = p.box_corners().iter().map(|&c| cam.project(c)).collect();
@@ -163,6 +157,8 @@ pub fn render(
         }
     }
     let mut ids = Array2::<u16>::zeros((rows, cols));
+    // The object map with the backdrop's surfaces told apart, for the holes at depth edges.
+    let mut surface_ids = Array2::<u16>::zeros((rows, cols));
     let mut rgb = Array3::<u8>::zeros((rows, cols, 3));
     let mut depth = Array2::<f32>::zeros((rows, cols));
     let projector = V3(sensor.projector_baseline_m, 0.0, 0.0);
@@ -179,14 +175,22 @@ pub fn render(
             let (base, gloss) = if k >= 0 {
                 let pr = &prims[k as usize];
                 ids[(i, j)] = pr.object;
+                surface_ids[(i, j)] = pr.object;
                 (pr.color, pr.gloss)
-            } else {
+            } else if k == TABLE {
                 let rel = p - table.origin;
                 let (u, v) = (rel.dot(table.e1), rel.dot(table.e2));
-                let tex =
-                    0.6 * value_noise(u, v, 0.05, look.seed) + 0.4 * value_noise(u, v, 0.011, look.seed ^ 1);
-                let f = 1.0 + look.texture * (tex - 0.5) * 2.0;
-                (look.table_rgb.map(|c| c * f), 0.05)
+                (textured(look.table_rgb, look.texture, u, v, (0.05, 0.011), look.seed), 0.05)
+            } else if let Some(b) = backdrop.filter(|_| k != NOTHING) {
+                let s = (-2 - k) as usize;
+                let (u, v) = b.texture_uv(s, p, n);
+                let surface = &b.surfaces[s];
+                surface_ids[(i, j)] = surface.id;
+                let seed = look.seed ^ (s as u64 + 2);
+                (textured(surface.rgb, surface.texture, u, v, surface.cells_m, seed), 0.05)
+            } else {
+                // Nothing at all (`NOTHING`): a dark far room.
+                ([0.08; 3], 0.0)
             };
             let ndl = n.dot(l).max(0.0);
             let lit = if ndl > 0.0 && blocked(&prims, lift, l, f64::INFINITY) { 0.0 } else { ndl };
@@ -201,7 +205,8 @@ pub fn render(
             // The projector must see the point too, or the sensor returns a hole.
             let to_proj = projector - lift;
             let occluded = sensor.holes && blocked(&prims, lift, to_proj.unit(), to_proj.norm());
-            if !occluded {
+            let in_range = backdrop.is_none() || t <= MAX_RANGE_M;
+            if !occluded && in_range {
                 let sigma = sensor.depth_noise_m * (t / 0.6).powi(2);
                 let mut z = t + sigma * noise.next();
                 // Structured-light depth comes in disparity steps, which grow with range squared.
@@ -214,9 +219,55 @@ pub fn render(
         }
     }
     if sensor.holes {
-        punch_holes(&mut depth, &ids, rng);
+        punch_holes(&mut depth, &surface_ids, rng);
     }
     Rendered { rgb, depth, ids }
+}
+
+/// `prim_buf` code of a pixel on the endless table; backdrop surface `s` is `-2 - s`.
+const TABLE: i32 = -1;
+/// `prim_buf` code of a pixel that sees nothing (no backdrop surface within reach).
+const NOTHING: i32 = i32::MIN;
+
+/// Range, normal and `prim_buf` code of what each pixel sees before the objects: the endless
+/// table plane, or the backdrop's nearest surface.
+fn background(
+    cam: &Camera,
+    table: &Table,
+    backdrop: Option<&Backdrop>,
+) -> (Array2<f64>, Array2<V3>, Array2<i32>) {
+    let shape = (cam.rows, cam.cols);
+    let mut t_buf = Array2::<f64>::zeros(shape);
+    let mut n_buf = Array2::<V3>::from_elem(shape, table.up);
+    let mut prim_buf = Array2::<i32>::from_elem(shape, TABLE);
+    for ((i, j), t) in t_buf.indexed_iter_mut() {
+        let d = cam.ray(j as f64, i as f64);
+        match backdrop {
+            None => *t = table.origin.dot(table.up) / d.dot(table.up),
+            Some(b) => match b.hit(d) {
+                Some((range_m, n, s)) => {
+                    *t = range_m;
+                    n_buf[(i, j)] = if n.dot(d) > 0.0 { -n } else { n };
+                    prim_buf[(i, j)] = -2 - s as i32;
+                }
+                None => {
+                    // Beyond the sensor's range, facing the camera: a hole in the depth.
+                    *t = 10.0 * MAX_RANGE_M;
+                    n_buf[(i, j)] = -d;
+                    prim_buf[(i, j)] = NOTHING;
+                }
+            },
+        }
+    }
+    (t_buf, n_buf, prim_buf)
+}
+
+/// `rgb` under two octaves of value noise of relative amplitude `texture`, cell sizes
+/// `(coarse, fine)` in metres.
+fn textured(rgb: [f64; 3], texture: f64, u: f64, v: f64, cells_m: (f64, f64), seed: u64) -> [f64; 3] {
+    let tex = 0.6 * value_noise(u, v, cells_m.0, seed) + 0.4 * value_noise(u, v, cells_m.1, seed ^ 1);
+    let f = 1.0 + texture * (tex - 0.5) * 2.0;
+    rgb.map(|c| c * f)
 }
 
 /// Holes at the outlines of objects (mixed pixels at depth edges, which the sensor drops) and a

@@ -98,7 +98,7 @@ fn tiny(dir: &Path) -> TrainConfig {
     c.runtime.final_eval = false;
     let e = &mut c.experiment;
     e.data.path = Some(dir.join("data"));
-    e.data.synth = SynthSpec { count: 8, seed: 7, image_width_px: 320, objects: (1, 1) };
+    e.data.synth = SynthSpec { count: 8, seed: 7, image_width_px: 320, objects: (1, 1), backdrop: false };
     e.crop.size_px = 32;
     e.crop.window_px = Some(160.0);
     e.net.base_channels = 8;

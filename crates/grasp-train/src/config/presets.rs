@@ -16,7 +16,13 @@ impl TrainConfig {
         let data = DataConfig {
             dataset,
             path: None,
-            synth: SynthSpec { count: 400, seed: 0, image_width_px: 640, objects: default_objects() },
+            synth: SynthSpec {
+                count: 400,
+                seed: 0,
+                image_width_px: 640,
+                objects: default_objects(),
+                backdrop: false,
+            },
             extra_synthetic: 0,
             split: SplitKind::Image,
             train_fraction: 0.8,

@@ -9,7 +9,8 @@ pub fn tiny_config(out: &Path, data: &Path, count: usize, size: usize) -> TrainC
     let mut c = TrainConfig::quick(DatasetKind::Synthetic);
     c.runtime.out = out.to_path_buf();
     c.experiment.data.path = Some(data.to_path_buf());
-    c.experiment.data.synth = SynthSpec { count, seed: 7, image_width_px: 320, objects: (1, 4) };
+    c.experiment.data.synth =
+        SynthSpec { count, seed: 7, image_width_px: 320, objects: (1, 4), backdrop: false };
     c.experiment.crop.size_px = size;
     c.experiment.crop.window_px = Some(160.0);
     c.experiment.schedule.batch = 4;

@@ -112,6 +112,7 @@ fn set_data(a: &Args, d: &mut grasp_train::DataConfig) -> Result<()> {
     d.path = a.path.clone();
     set(&mut d.synth.count, a.synthetic_count);
     set(&mut d.synth.seed, a.synthetic_seed);
+    d.synth.backdrop |= a.synthetic_backdrop;
     d.extra_synthetic = a.extra_synthetic;
     d.max_images = a.max_images;
     Ok(())
