@@ -53,7 +53,7 @@ pub struct SynthConfig {
     /// Leave `d.tiff` out (then the loader builds depth from the point cloud).
     pub write_depth_tiff: bool,
     /// A finite table with the floor beyond its edges and sometimes a wall behind it
-    /// ([`backdrop`]), instead of an endless table. Drawn from a generator of its own, so scene
+    /// (`synth/backdrop.rs`), instead of an endless table. Drawn from a generator of its own, so scene
     /// `i` keeps its objects, camera and look whichever way this is set.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub backdrop: bool,
